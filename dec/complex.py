@@ -1,0 +1,709 @@
+r"""Simplicial complexes of any dimension: faces, oriented boundary matrices, topology.
+
+A :class:`SimplicialComplex` is built from an ``(m, k+1)`` integer array of top simplices
+(``k = 1, 2, 3, ...``), from a list of such arrays of several dimensions (a non-pure complex),
+or from a :class:`gudhi.SimplexTree`. Every face of every dimension is enumerated with numpy
+(sorting integer keys; no Python loop over simplices).
+
+Conventions (written once, in ``docs/conventions.md``):
+
+* a ``j``-simplex is stored with its vertex labels sorted increasingly; level ``j`` (``j`` below
+  the top dimension) is stored in lexicographic order; the top level keeps the order of the
+  input rows when the complex is built from one array, so that row ``i`` of the user's ``F`` or
+  ``T`` is top simplex ``i``;
+* orientation is a sign relative to the sorted order: the input orientation of the top
+  simplices is kept as :attr:`SimplicialComplex.orientation` (the parity of the sorting
+  permutation of each input row);
+* ``boundary(j)`` is the ``(n_{j-1}, n_j)`` CSR matrix with entries
+  :math:`\partial_j[\tau_i, \sigma] = (-1)^i` where :math:`\tau_i` is :math:`\sigma` without its
+  ``i``-th (sorted) vertex; ``d(j) = boundary(j+1).T`` so that :math:`d_{j+1} d_j = 0` exactly
+  (integer entries stored as float64).
+
+Lookup uses an integer key per simplex: ``key_0(v) = v`` and
+``key_j(v_0..v_j) = rank_{j-1}(v_0..v_{j-1}) * N + v_j`` with ``N`` one more than the largest
+vertex label and ``rank`` the lexicographic position; keys sort like the simplices and stay far
+below 2**63 for any complex that fits in memory.
+"""
+
+from __future__ import annotations
+
+import itertools
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse import csgraph
+
+from dec._validate import as_index_array, as_points
+from dec.errors import TopologyError
+
+__all__ = ["SimplicialComplex"]
+
+
+def _is_prime(p: int) -> bool:
+    if p < 2:
+        return False
+    return all(p % q for q in range(2, int(p ** 0.5) + 1))
+
+
+def _sort_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sort each row; return sorted rows and the parity sign (+1/-1) of the permutation."""
+    order = np.argsort(rows, axis=1, kind="stable")
+    sorted_rows = np.take_along_axis(rows, order, axis=1)
+    # parity of each permutation = parity of its number of inversions
+    k = rows.shape[1]
+    inv = np.zeros(rows.shape[0], dtype=np.int64)
+    for i, j in itertools.combinations(range(k), 2):
+        inv += order[:, i] > order[:, j]
+    sign = np.where(inv % 2 == 0, 1, -1).astype(np.int8)
+    return sorted_rows, sign
+
+
+class SimplicialComplex:
+    r"""A finite abstract simplicial complex, optionally embedded (vertex coordinates).
+
+    Parameters
+    ----------
+    simplices : (m, k+1) int array, list of int arrays, or gudhi.SimplexTree
+        Top simplices (one row each, any vertex order: the order gives the orientation kept in
+        :attr:`orientation`). A list of arrays of different widths builds a non-pure complex.
+        The complex is the closure: all faces are added.
+    points : (n, d) float array, optional
+        Coordinates of the vertices, indexed by vertex label (``points[v]``). Needed only by the
+        metric operators (Hodge stars, Laplacians with a metric).
+
+    Raises
+    ------
+    ValueError
+        Empty input, wrong shape or dtype, negative labels, a simplex with a repeated vertex,
+        a duplicated simplex, labels out of range of ``points``, NaN/inf coordinates.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> sc = SimplicialComplex(np.array([[0, 1, 2], [1, 3, 2]]))
+    >>> sc.counts
+    (4, 5, 2)
+    >>> (sc.d(1) @ sc.d(0)).nnz
+    0
+    >>> sc.betti_numbers()
+    [1, 0, 0]
+    """
+
+    def __init__(self, simplices, *, points=None) -> None:
+        given, orientation, top_rows_input = self._read_input(simplices)
+        self._dim = max(given)
+        self._given = given
+        labels = np.unique(np.concatenate([g.ravel() for g in given.values()]))
+        self._N = int(labels[-1]) + 1
+        self._contiguous = bool(labels[0] == 0 and len(labels) == self._N)
+        self._rows: list[np.ndarray] = [labels.reshape(-1, 1)]
+        self._keys: list[np.ndarray] = [labels]       # sorted keys per level
+        self._lex2store: list[np.ndarray | None] = [None]
+        n = self._dim
+        for k in range(1, n + 1):
+            cands = [g[:, list(c)] for j, g in given.items() if j >= k
+                     for c in itertools.combinations(range(j + 1), k + 1)]
+            cand = np.concatenate(cands, axis=0)
+            keys = self._make_keys(k, cand)
+            if k == n and top_rows_input:
+                top = given[n]
+                tkeys = keys[: len(top)]
+                order = np.argsort(tkeys, kind="stable")
+                skeys = tkeys[order]
+                dup = np.nonzero(skeys[1:] == skeys[:-1])[0]
+                if dup.size:
+                    a, b = sorted((int(order[dup[0]]), int(order[dup[0] + 1])))
+                    raise ValueError(
+                        f"simplices rows {a} and {b} are the same simplex {top[a].tolist()}; "
+                        "remove duplicated simplices")
+                self._rows.append(top)
+                self._keys.append(skeys)
+                self._lex2store.append(order)
+            else:
+                ukeys, first = np.unique(keys, return_index=True)
+                self._rows.append(cand[first])
+                self._keys.append(ukeys)
+                self._lex2store.append(None)
+        for r in self._rows:
+            r.setflags(write=False)
+        if orientation is None:
+            orientation = np.ones(len(self._rows[n]), dtype=np.int8)
+        orientation.setflags(write=False)
+        self._orientation = orientation
+        self._boundary_cache: dict[tuple[int, bool], sp.csr_matrix] = {}
+        self._betti_cache: dict[int, list[int]] = {}
+        self._points = None
+        if points is not None:
+            pts = as_points(points, "points")
+            if pts.shape[0] < self._N:
+                raise ValueError(
+                    f"points has {pts.shape[0]} rows but the largest vertex label is "
+                    f"{self._N - 1}; give one coordinate row per vertex label")
+            self._points = pts
+
+    # ------------------------------------------------------------------ input
+    @staticmethod
+    def _read_input(simplices):
+        """Return ({dim: sorted rows}, orientation of top rows or None, top kept in input order)."""
+        try:
+            import gudhi
+            is_tree = isinstance(simplices, gudhi.SimplexTree)
+        except ImportError:  # pragma: no cover - gudhi is a dependency
+            is_tree = False
+        if is_tree:
+            by_dim: dict[int, list] = {}
+            for s, _ in simplices.get_simplices():
+                by_dim.setdefault(len(s) - 1, []).append(s)
+            if not by_dim:
+                raise ValueError("the SimplexTree is empty; a complex needs at least one simplex")
+            arrays = [np.array(v, dtype=np.int64) for _, v in sorted(by_dim.items())]
+            given = {a.shape[1] - 1: np.sort(a, axis=1) for a in arrays}
+            return given, None, False
+        if isinstance(simplices, (list, tuple)) and simplices \
+                and all(np.ndim(s) == 2 for s in simplices):
+            given = {}
+            for i, s in enumerate(simplices):
+                arr = as_index_array(s, f"simplices[{i}]")
+                if arr.shape[0] == 0:
+                    continue
+                srt, _ = _sort_rows(arr)
+                SimplicialComplex._check_rows(srt, f"simplices[{i}]")
+                j = arr.shape[1] - 1
+                given[j] = np.concatenate([given[j], srt]) if j in given else srt
+            if not given:
+                raise ValueError("no simplices given; a complex needs at least one simplex")
+            return given, None, False
+        arr = as_index_array(simplices, "simplices")
+        if arr.shape[0] == 0:
+            raise ValueError("simplices is empty (shape "
+                             f"{arr.shape}); a complex needs at least one simplex")
+        srt, sign = _sort_rows(arr)
+        SimplicialComplex._check_rows(srt, "simplices")
+        return {arr.shape[1] - 1: srt}, sign, True
+
+    @staticmethod
+    def _check_rows(srt: np.ndarray, name: str) -> None:
+        if srt.shape[1] > 1:
+            rep = (srt[:, 1:] == srt[:, :-1]).any(axis=1)
+            if rep.any():
+                row = int(np.nonzero(rep)[0][0])
+                raise ValueError(f"{name} row {row} repeats a vertex: {srt[row].tolist()}; "
+                                 "a simplex needs distinct vertices (remove degenerate rows)")
+
+    # ------------------------------------------------------------------ keys and lookup
+    def _lex_rank(self, k: int, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Lexicographic rank of sorted rows at level k, and a mask of rows that exist."""
+        if k == 0:
+            v = rows[:, 0]
+            if self._contiguous:
+                ok = (v >= 0) & (v < self._N)
+                return np.where(ok, v, 0), ok
+            keys = v
+        else:
+            prefix, ok_prefix = self._lex_rank(k - 1, rows[:, :k])
+            keys = prefix * self._N + rows[:, k]
+        skeys = self._keys[k]
+        pos = np.searchsorted(skeys, keys)
+        pos_c = np.minimum(pos, len(skeys) - 1)
+        ok = skeys[pos_c] == keys
+        if k > 0:
+            ok &= ok_prefix
+        return np.where(ok, pos_c, 0), ok
+
+    def _make_keys(self, k: int, rows: np.ndarray) -> np.ndarray:
+        prefix, ok = self._lex_rank(k - 1, rows[:, :k])
+        if not ok.all():  # pragma: no cover - faces are generated closed
+            raise RuntimeError("internal error: a face prefix is missing")
+        return prefix * self._N + rows[:, k]
+
+    def index(self, k: int, simplices, *, missing: str = "raise") -> np.ndarray:
+        """Row indices of k-simplices given by their vertices (any order within a row).
+
+        Parameters
+        ----------
+        k : int
+            Dimension of the simplices.
+        simplices : (q, k+1) int array
+        missing : {"raise", "mask"}
+            ``"raise"`` (default) raises ``KeyError`` naming the first simplex not in the
+            complex; ``"mask"`` returns -1 for those rows.
+
+        Returns
+        -------
+        (q,) int64 array of row indices into :meth:`simplices` ``(k)``.
+        """
+        self._check_k(k)
+        rows = as_index_array(simplices, "simplices", width=k + 1)
+        rows = np.sort(rows, axis=1)
+        pos, ok = self._lex_rank(k, rows)
+        order = self._lex2store[k]
+        idx = pos if order is None else order[pos]
+        if not ok.all():
+            if missing == "raise":
+                bad = int(np.nonzero(~ok)[0][0])
+                raise KeyError(f"{rows[bad].tolist()} is not a {k}-simplex of the complex")
+            idx = np.where(ok, idx, -1)
+        return idx.astype(np.int64)
+
+    # ------------------------------------------------------------------ basic accessors
+    @property
+    def dim(self) -> int:
+        """Dimension of the complex (largest simplex dimension)."""
+        return self._dim
+
+    @property
+    def counts(self) -> tuple[int, ...]:
+        """Number of simplices of each dimension, ``(n_0, ..., n_dim)``."""
+        return tuple(len(r) for r in self._rows)
+
+    @property
+    def vertices(self) -> np.ndarray:
+        """Vertex labels, sorted (read-only int64 array)."""
+        return self._rows[0][:, 0]
+
+    @property
+    def points(self) -> np.ndarray | None:
+        """Vertex coordinates indexed by label, or None (read-only copy of the input)."""
+        return self._points
+
+    @property
+    def orientation(self) -> np.ndarray:
+        """(n_dim,) int8 signs of the input top simplices relative to their sorted order."""
+        return self._orientation
+
+    @property
+    def top_simplices(self) -> np.ndarray:
+        """Top simplices with the input orientation (sorted rows with the first two vertices
+        swapped where :attr:`orientation` is -1)."""
+        rows = np.array(self._rows[self._dim])
+        if rows.shape[1] > 1:
+            neg = self._orientation < 0
+            rows[neg, 0], rows[neg, 1] = rows[neg, 1].copy(), rows[neg, 0].copy()
+        return rows
+
+    def _check_k(self, k: int, lo: int = 0, hi: int | None = None) -> None:
+        hi = self._dim if hi is None else hi
+        if not isinstance(k, (int, np.integer)) or not lo <= k <= hi:
+            raise ValueError(f"dimension k must be an integer in [{lo}, {hi}], got {k!r}")
+
+    def simplices(self, k: int) -> np.ndarray:
+        """(n_k, k+1) int64 array of k-simplices, each row sorted (read-only)."""
+        self._check_k(k)
+        return self._rows[k]
+
+    def n_simplices(self, k: int) -> int:
+        """Number of k-simplices (0 outside ``[0, dim]``)."""
+        return len(self._rows[k]) if 0 <= k <= self._dim else 0
+
+    @cached_property
+    def is_pure(self) -> bool:
+        """True if every simplex is a face of a top-dimensional simplex."""
+        return self._dim == 0 or all(
+            (self.coface_count(k) > 0).all() for k in range(self._dim))
+
+    # ------------------------------------------------------------------ boundary operators
+    def boundary(self, k: int, *, oriented: bool = False) -> sp.csr_matrix:
+        r"""Oriented boundary matrix :math:`\partial_k`, shape ``(n_{k-1}, n_k)``, CSR float64.
+
+        :math:`\partial_k[\sigma \setminus v_i, \sigma] = (-1)^i` for the sorted vertices
+        :math:`v_0 < \dots < v_k` of :math:`\sigma`. ``boundary(0)`` is the ``(0, n_0)`` zero
+        matrix. With ``oriented=True`` and ``k == dim`` the columns are multiplied by
+        :attr:`orientation` (the input orientation of the top simplices).
+        """
+        self._check_k(k)
+        oriented = bool(oriented and k == self._dim)
+        key = (k, oriented)
+        if key not in self._boundary_cache:
+            if k == 0:
+                B = sp.csr_matrix((0, self.n_simplices(0)), dtype=np.float64)
+            else:
+                S = self._rows[k]
+                m = len(S)
+                rows, cols, vals = [], [], []
+                for i in range(k + 1):
+                    face = np.delete(S, i, axis=1)
+                    rows.append(self.index(k - 1, face))
+                    cols.append(np.arange(m))
+                    vals.append(np.full(m, (-1.0) ** i))
+                vals = np.concatenate(vals)
+                cols = np.concatenate(cols)
+                if oriented:
+                    vals = vals * self._orientation[cols]
+                B = sp.csr_matrix((vals, (np.concatenate(rows), cols)),
+                                  shape=(self.n_simplices(k - 1), m))
+                B.sort_indices()
+            self._boundary_cache[key] = B
+        return self._boundary_cache[key]
+
+    def d(self, k: int) -> sp.csr_matrix:
+        r"""Coboundary :math:`d_k = \partial_{k+1}^T`, shape ``(n_{k+1}, n_k)``, CSR float64.
+
+        ``d(dim)`` is the ``(0, n_dim)`` zero matrix, so that ``d`` exists in every degree.
+        """
+        self._check_k(k)
+        if k == self._dim:
+            return sp.csr_matrix((0, self.n_simplices(k)), dtype=np.float64)
+        return self.boundary(k + 1).T.tocsr()
+
+    def coface_count(self, k: int) -> np.ndarray:
+        """(n_k,) number of (k+1)-simplices containing each k-simplex."""
+        self._check_k(k)
+        if k == self._dim:
+            return np.zeros(self.n_simplices(k), dtype=np.int64)
+        return np.diff(self.boundary(k + 1).indptr).astype(np.int64)
+
+    def incidence(self, k: int, j: int) -> sp.csr_matrix:
+        """Unsigned incidence between k-simplices (rows) and j-simplices (columns), j < k.
+
+        Entry 1 where the j-simplex is a face of the k-simplex. CSR, int64.
+        """
+        self._check_k(k)
+        self._check_k(j, 0, k - 1) if k > 0 else self._check_k(j, 0, -1)
+        S = self._rows[k]
+        combos = list(itertools.combinations(range(k + 1), j + 1))
+        cols = np.concatenate([self.index(j, S[:, list(c)]) for c in combos])
+        rows = np.tile(np.arange(len(S)), len(combos))
+        M = sp.csr_matrix((np.ones(len(rows), dtype=np.int64), (rows, cols)),
+                          shape=(len(S), self.n_simplices(j)))
+        M.sort_indices()
+        return M
+
+    # ------------------------------------------------------------------ topology
+    def to_simplex_tree(self):
+        """A :class:`gudhi.SimplexTree` holding the maximal simplices (filtration 0)."""
+        import gudhi
+
+        st = gudhi.SimplexTree()
+        for k in range(self._dim, -1, -1):
+            rows = self._rows[k]
+            if k < self._dim:
+                rows = rows[self.coface_count(k) == 0]
+            if len(rows):
+                st.insert_batch(np.ascontiguousarray(rows.T), np.zeros(len(rows)))
+        return st
+
+    def betti_numbers(self, field: int = 2) -> list[int]:
+        """Betti numbers ``[b_0, ..., b_dim]`` with coefficients in Z/``field`` (gudhi).
+
+        Computed by gudhi's persistent cohomology of the complex with every filtration value 0
+        (``persistence_dim_max=True``, so the top dimension is included).
+
+        Parameters
+        ----------
+        field : int, default 2
+            A prime (2, 3, 5, ...). Fields 2 and 3 differ on non-orientable spaces with
+            torsion (Klein bottle: [1, 2, 1] vs [1, 1, 0]).
+        """
+        if not isinstance(field, (int, np.integer)) or not _is_prime(int(field)):
+            raise ValueError(f"field must be a prime number, got {field!r}")
+        field = int(field)
+        if field not in self._betti_cache:
+            st = self.to_simplex_tree()
+            st.compute_persistence(homology_coeff_field=field, min_persistence=-1.0,
+                                   persistence_dim_max=True)
+            b = list(st.betti_numbers())
+            b = [int(x) for x in b[: self._dim + 1]] + [0] * (self._dim + 1 - len(b))
+            self._betti_cache[field] = b
+        return list(self._betti_cache[field])
+
+    def euler_characteristic(self) -> int:
+        r""":math:`\chi = \sum_k (-1)^k n_k`."""
+        return int(sum((-1) ** k * n for k, n in enumerate(self.counts)))
+
+    def connected_components(self) -> tuple[int, np.ndarray]:
+        """Number of connected components and the component label of each vertex (row order)."""
+        n0 = self.n_simplices(0)
+        if self._dim == 0:
+            return n0, np.arange(n0)
+        E = abs(self.boundary(1))
+        A = (E @ E.T).tocsr()
+        ncomp, labels = csgraph.connected_components(A, directed=False)
+        return int(ncomp), labels
+
+    def top_components(self) -> tuple[int, np.ndarray]:
+        """Connected components as labels of the top simplices (same numbering as vertices)."""
+        ncomp, vlab = self.connected_components()
+        first = self.index(0, self._rows[self._dim][:, :1])
+        return ncomp, vlab[first]
+
+    @cached_property
+    def is_closed(self) -> bool:
+        """Pure, and every codimension-1 face lies in exactly two top simplices."""
+        if self._dim == 0:
+            return True
+        return bool(self.is_pure and (self.coface_count(self._dim - 1) == 2).all())
+
+    def _manifold_problem(self) -> str | None:
+        """Why the complex is not a combinatorial manifold (with boundary), or None."""
+        n = self._dim
+        if n == 0:
+            return None
+        if not self.is_pure:
+            for k in range(n):
+                free = np.nonzero(self.coface_count(k) == 0)[0]
+                if free.size:
+                    s = self._rows[k][free[0]].tolist()
+                    return (f"the complex is not pure: {k}-simplex {s} is in no "
+                            f"{n}-simplex")
+        cc = self.coface_count(n - 1)
+        bad = np.nonzero(cc > 2)[0]
+        if bad.size:
+            s = self._rows[n - 1][bad[0]].tolist()
+            return (f"{n - 1}-simplex {s} lies in {int(cc[bad[0]])} {n}-simplices "
+                    f"(a manifold allows at most 2); {bad.size} such face(s)")
+        if n > 3:
+            raise NotImplementedError(
+                "manifold recognition is implemented for dimension <= 3 only "
+                f"(this complex has dimension {n})")
+        for j in range(n - 1):
+            ncomp = self._star_components(j)
+            bad = np.nonzero(ncomp != 1)[0]
+            if bad.size:
+                s = self._rows[j][bad[0]].tolist()
+                what = "vertex" if j == 0 else f"{j}-simplex"
+                return (f"{what} {s} is a pinch point: the {n}-simplices around it form "
+                        f"{int(ncomp[bad[0]])} separate fans (its link is not connected)")
+        if n == 3:
+            # vertex links must be spheres (chi 2, interior) or discs (chi 1, boundary)
+            chi = np.zeros(self.n_simplices(0), dtype=np.int64)
+            for k in range(1, n + 1):
+                v = self.index(0, self._rows[k].reshape(-1, 1))
+                chi += (-1) ** (k - 1) * np.bincount(v, minlength=len(chi))
+            on_bd = np.zeros(len(chi), dtype=bool)
+            bfaces = self._rows[n - 1][cc == 1]
+            if len(bfaces):
+                on_bd[self.index(0, bfaces.reshape(-1, 1))] = True
+            want = np.where(on_bd, 1, 2)
+            bad = np.nonzero(chi != want)[0]
+            if bad.size:
+                v = int(self._rows[0][bad[0], 0])
+                return (f"vertex {v} has a link of Euler characteristic {int(chi[bad[0]])} "
+                        f"(a manifold needs {int(want[bad[0]])}: a "
+                        f"{'disc' if on_bd[bad[0]] else 'sphere'})")
+        return None
+
+    def _star_components(self, j: int) -> np.ndarray:
+        """For each j-simplex, the number of components of its star (top simplices around it,
+        adjacent through codimension-1 faces that contain it)."""
+        n = self._dim
+        top = self._rows[n]
+        m = len(top)
+        combos = list(itertools.combinations(range(n + 1), j + 1))
+        C = len(combos)
+        sig = np.stack([self.index(j, top[:, list(c)]) for c in combos], axis=1)  # (m, C)
+        corner_key = sig * m + np.arange(m)[:, None]          # (sigma, tau) -> key
+        flat = corner_key.ravel()
+        order = np.argsort(flat)
+        skeys = flat[order]
+        # interior codim-1 faces and their two cofaces
+        Bn = self.boundary(n)
+        cc = np.diff(Bn.indptr)
+        inner = np.nonzero(cc == 2)[0]
+        t1 = Bn.indices[Bn.indptr[inner]]
+        t2 = Bn.indices[Bn.indptr[inner] + 1]
+        faces = self._rows[n - 1][inner]
+        a_list, b_list = [], []
+        for c in itertools.combinations(range(n), j + 1):
+            s = self.index(j, faces[:, list(c)])
+            a_list.append(order[np.searchsorted(skeys, s * m + t1)])
+            b_list.append(order[np.searchsorted(skeys, s * m + t2)])
+        a = np.concatenate(a_list) if a_list else np.zeros(0, dtype=np.int64)
+        b = np.concatenate(b_list) if b_list else np.zeros(0, dtype=np.int64)
+        G = sp.csr_matrix((np.ones(len(a)), (a, b)), shape=(m * C, m * C))
+        _, lab = csgraph.connected_components(G, directed=False)
+        pair = np.unique(sig.ravel() * (m * C) + lab)
+        return np.bincount(pair // (m * C), minlength=self.n_simplices(j))
+
+    @cached_property
+    def is_manifold(self) -> bool:
+        """Combinatorial manifold, possibly with boundary (dimension <= 3).
+
+        Pure; every codimension-1 face in at most 2 top simplices; the star of every simplex of
+        dimension <= dim-2 connected (surfaces: vertex links are cycles or paths; tet meshes:
+        edge links are cycles or paths) and, for tet meshes, vertex links of Euler
+        characteristic 2 (spheres) inside and 1 (discs) on the boundary.
+        """
+        return self._manifold_problem() is None
+
+    def require_manifold(self, *, closed: bool = False, orientable: bool = False) -> None:
+        """Raise :class:`~dec.TopologyError` naming the first defect, if any."""
+        problem = self._manifold_problem()
+        if problem is not None:
+            raise TopologyError(f"not a manifold: {problem}")
+        if closed and not self.is_closed:
+            nb = self.n_boundary_components()
+            raise TopologyError(
+                f"the complex has a boundary ({nb} boundary component(s), "
+                f"{int((self.coface_count(self._dim - 1) == 1).sum())} boundary "
+                f"{self._dim - 1}-simplices); a closed {self._dim}-manifold is needed")
+        if orientable:
+            self.orient()
+
+    def _orientation_signs(self) -> tuple[np.ndarray | None, str | None]:
+        """Consistent signs (relative to sorted order) per top simplex, or the reason none exist."""
+        n = self._dim
+        m = self.n_simplices(n)
+        if n == 0:
+            return np.ones(m, dtype=np.int8), None
+        if not self.is_pure:
+            return None, self._manifold_problem()
+        cc = self.coface_count(n - 1)
+        if (cc > 2).any():
+            return None, self._manifold_problem()
+        Bn = self.boundary(n)
+        inner = np.nonzero(cc == 2)[0]
+        p = Bn.indptr[inner]
+        t1, t2 = Bn.indices[p], Bn.indices[p + 1]
+        r = -Bn.data[p] * Bn.data[p + 1]          # s2 = r * s1 for consistency
+        same = r > 0
+        # doubled graph: node t is "t with sign +", node t + m is "t with sign -"
+        a = np.concatenate([t1[same], t1[same] + m, t1[~same], t1[~same] + m])
+        b = np.concatenate([t2[same], t2[same] + m, t2[~same] + m, t2[~same]])
+        G = sp.csr_matrix((np.ones(len(a)), (a, b)), shape=(2 * m, 2 * m))
+        _, lab2 = csgraph.connected_components(G, directed=False)
+        clash = np.nonzero(lab2[:m] == lab2[m:])[0]
+        if clash.size:
+            s = self._rows[n][clash[0]].tolist()
+            return None, (f"the complex is not orientable: no consistent orientation exists "
+                          f"around {n}-simplex {s} (e.g. a Moebius strip or Klein bottle)")
+        D = sp.csr_matrix((np.ones(len(t1)), (t1, t2)), shape=(m, m))
+        ndual, lab = csgraph.connected_components(D, directed=False)
+        ref = np.full(ndual, m, dtype=np.int64)
+        np.minimum.at(ref, lab, np.arange(m))
+        r_t = ref[lab]
+        signs = np.where(lab2[:m] == lab2[r_t], 1, -1) * self._orientation[r_t]
+        return signs.astype(np.int8), None
+
+    @cached_property
+    def is_orientable(self) -> bool:
+        """True if the top simplices can be oriented consistently (every codimension-1 face in
+        at most 2 of them, with opposite induced orientations where shared). False for
+        non-pure or branching complexes."""
+        return self._orientation_signs()[0] is not None
+
+    def orient(self) -> SimplicialComplex:
+        """A copy whose top simplices are consistently oriented, component by component.
+
+        In each connected piece (top simplices linked through shared codimension-1 faces) the
+        top simplex with the lowest index keeps its input orientation. Row order is kept.
+
+        Raises
+        ------
+        TopologyError
+            If the complex is not orientable, not pure, or branches.
+        """
+        signs, why = self._orientation_signs()
+        if signs is None:
+            raise TopologyError(why)
+        rows = np.array(self._rows[self._dim])
+        if rows.shape[1] > 1:
+            neg = signs < 0
+            rows[neg, 0], rows[neg, 1] = rows[neg, 1].copy(), rows[neg, 0].copy()
+        return SimplicialComplex(rows, points=self._points)
+
+    def is_consistently_oriented(self) -> bool:
+        """True if the input orientation of the top simplices is already consistent."""
+        signs, _ = self._orientation_signs()
+        if signs is None:
+            return False
+        B = self.boundary(self._dim, oriented=True)
+        cc = self.coface_count(self._dim - 1) if self._dim else np.zeros(0)
+        s = np.asarray(abs(B @ np.ones(B.shape[1]))).ravel()
+        return bool(np.all(s[cc == 2] == 0))
+
+    def boundary_faces(self) -> np.ndarray:
+        """(b, dim) codimension-1 faces in exactly one top simplex, with the orientation that
+        the input top simplices induce (outward normal first, as in Stokes' theorem)."""
+        n = self._dim
+        if n == 0:
+            return np.zeros((0, 0), dtype=np.int64)
+        B = self.boundary(n, oriented=True)
+        cc = self.coface_count(n - 1)
+        bd = np.nonzero(cc == 1)[0]
+        sign = B.data[B.indptr[bd]]
+        rows = np.array(self._rows[n - 1][bd])
+        if rows.shape[1] > 1:
+            neg = sign < 0
+            rows[neg, 0], rows[neg, 1] = rows[neg, 1].copy(), rows[neg, 0].copy()
+        return rows
+
+    def boundary_complex(self) -> SimplicialComplex:
+        """The boundary as a complex of dimension ``dim - 1`` (induced orientation).
+
+        Raises
+        ------
+        ValueError
+            If the complex is closed (its boundary is empty) or has dimension 0.
+        """
+        rows = self.boundary_faces()
+        if len(rows) == 0:
+            raise ValueError("the complex is closed: its boundary is empty")
+        return SimplicialComplex(rows, points=self._points)
+
+    def n_boundary_components(self) -> int:
+        """Number of connected components of the boundary (0 if closed); for a surface, the
+        number of boundary loops."""
+        if self._dim == 0 or not (self.coface_count(self._dim - 1) == 1).any():
+            return 0
+        return self.boundary_complex().connected_components()[0]
+
+    def genus(self) -> int:
+        r"""Total genus of a closed orientable surface: :math:`g = b_1 / 2`.
+
+        Cross-checked with :math:`\chi = 2 b_0 - b_1` and :math:`b_2 = b_0` (one per
+        component). For several components this is the sum of their genera (see
+        :meth:`component_genera`).
+
+        Raises
+        ------
+        TopologyError
+            If the complex is not a closed, orientable 2-manifold, or the Betti numbers and
+            the Euler characteristic disagree.
+        """
+        if self._dim != 2:
+            raise TopologyError(f"genus needs a surface (dimension 2), got dimension {self._dim}")
+        self.require_manifold(closed=True, orientable=True)
+        b0, b1, b2 = self.betti_numbers(2)
+        chi = self.euler_characteristic()
+        if b2 != b0 or chi != 2 * b0 - b1 or b1 % 2:
+            raise TopologyError(f"inconsistent topology: Betti numbers {[b0, b1, b2]} and Euler "
+                                f"characteristic {chi} do not fit a closed orientable surface")
+        return b1 // 2
+
+    def component_genera(self) -> np.ndarray:
+        r"""Genus of each connected component of a closed orientable surface,
+        :math:`g_c = (2 - \chi_c)/2`, in component-label order."""
+        total = self.genus()
+        ncomp, vlab = self.connected_components()
+        chi = np.zeros(ncomp, dtype=np.int64)
+        for k in range(3):
+            first = self.index(0, self._rows[k][:, :1])
+            chi += (-1) ** k * np.bincount(vlab[first], minlength=ncomp)
+        g = (2 - chi) // 2
+        if g.sum() != total:  # pragma: no cover - guarded by genus()
+            raise TopologyError("per-component genera do not add up to b1/2")
+        return g
+
+    def summary(self) -> dict:
+        """Counts and topology as a plain dict (used by ``hodge topology --json``)."""
+        counts = self.counts + (0,) * (4 - len(self.counts))
+        closed = self.is_closed
+        manifold = self.is_manifold if self._dim <= 3 else None
+        orientable = self.is_orientable
+        genus = None
+        if self._dim == 2 and closed and manifold and orientable:
+            genus = self.genus()
+        return {
+            "dimension": self._dim,
+            "vertices": counts[0], "edges": counts[1], "faces": counts[2], "tets": counts[3],
+            "betti": self.betti_numbers(2),
+            "euler_characteristic": self.euler_characteristic(),
+            "genus": genus,
+            "closed": closed, "manifold": manifold, "orientable": orientable,
+            "boundary_loops": self.n_boundary_components(),
+            "components": self.connected_components()[0],
+        }
+
+    def __repr__(self) -> str:
+        return f"SimplicialComplex(dim={self._dim}, counts={self.counts})"
