@@ -1,0 +1,121 @@
+"""The ``hodge`` command: topology reports, JSON keys, exit status 2 on bad input."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dec import primitives as P
+from hodge.cli import TOPOLOGY_KEYS, main
+from meshing.io import MeshReadError, read_mesh, write_mesh
+
+
+def run_json(capsys, *args):
+    rc = main(list(args))
+    out = capsys.readouterr().out
+    assert rc == 0
+    return json.loads(out)
+
+
+@pytest.mark.parametrize("ext", [".obj", ".off", ".ply", ".stl", ".vtu", ".msh"])
+def test_topology_json_triangle_mesh(tmp_path, capsys, ext):
+    V, F = P.torus(n_major=10, n_minor=6)
+    path = tmp_path / f"torus{ext}"
+    write_mesh(path, V, F)
+    rep = run_json(capsys, "topology", str(path), "--json")
+    assert set(TOPOLOGY_KEYS) <= set(rep)
+    assert rep["vertices"] == 60 and rep["edges"] == 180 and rep["faces"] == 120
+    assert rep["tets"] == 0
+    assert rep["betti"] == [1, 2, 1] and rep["euler_characteristic"] == 0 and rep["genus"] == 1
+    assert rep["closed"] and rep["manifold"] and rep["orientable"]
+    assert rep["boundary_loops"] == 0 and rep["components"] == 1
+
+
+@pytest.mark.parametrize("ext", [".vtu", ".msh", ".mesh"])
+def test_topology_json_tet_mesh(tmp_path, capsys, ext):
+    V, T = P.thick_torus(n_major=6, n_minor=4, n_layers=1)
+    path = tmp_path / f"shell{ext}"
+    write_mesh(path, V, T)
+    rep = run_json(capsys, "topology", str(path), "--json")
+    assert rep["tets"] == len(T) and rep["betti"] == [1, 2, 1, 0]
+    assert rep["boundary_loops"] == 2 and not rep["closed"] and rep["manifold"]
+    assert rep["genus"] is None
+
+
+def test_topology_open_nonorientable(tmp_path, capsys):
+    V, F = P.moebius_strip()
+    path = tmp_path / "m.off"
+    write_mesh(path, V, F)
+    rep = run_json(capsys, "topology", str(path), "--json")
+    assert rep["orientable"] is False and rep["boundary_loops"] == 1 and rep["betti"] == [1, 1, 0]
+
+
+def test_topology_table(tmp_path, capsys):
+    V, F = P.icosphere(1)
+    path = tmp_path / "s.obj"
+    write_mesh(path, V, F)
+    assert main(["topology", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "betti" in out and "[1, 0, 1]" in out and "genus" in out
+
+
+@pytest.mark.parametrize("content, name, fragment", [
+    (None, "missing.obj", "no such file"),
+    ("hello", "notes.txt", "unsupported extension"),
+    ("this is not a mesh\n", "bad.off", "could not read|empty mesh"),
+    ("", "empty.obj", "could not read|empty mesh"),
+])
+def test_bad_files_exit_2_one_line(tmp_path, capsys, content, name, fragment):
+    path = tmp_path / name
+    if content is not None:
+        path.write_text(content)
+    rc = main(["topology", str(path)])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert len(err.strip().splitlines()) == 1
+    import re
+    assert re.search(fragment, err), err
+
+
+def test_bad_cells_exit_2(tmp_path, capsys):
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0.0]])
+    path = tmp_path / "deg.off"
+    path.write_text("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 1\n")
+    assert main(["topology", str(path)]) == 2
+    assert "repeats a vertex" in capsys.readouterr().err
+    del V
+
+
+def test_read_mesh_reports_unreferenced_vertices(tmp_path):
+    path = tmp_path / "extra.off"
+    path.write_text("OFF\n4 1 0\n0 0 0\n1 0 0\n0 1 0\n5 5 5\n3 0 1 2\n")
+    V, F, info = read_mesh(path)
+    assert V.shape == (4, 3) and F.tolist() == [[0, 1, 2]]
+    assert info["unreferenced_vertices"] == 1
+    with pytest.raises(MeshReadError, match="no such file"):
+        read_mesh(tmp_path / "nope.vtu")
+
+
+def test_stl_is_welded(tmp_path):
+    V, F = P.icosphere(1)
+    path = tmp_path / "s.stl"
+    write_mesh(path, V, F)
+    V2, F2, _ = read_mesh(path)
+    assert len(V2) == len(V) and len(F2) == len(F)
+
+
+def test_console_script_and_demo():
+    exe = Path(sys.executable).with_name("hodge")
+    cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "hodge.cli"]
+    res = subprocess.run([*cmd, "demo", "--json"], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0, res.stderr
+    rep = json.loads(res.stdout)
+    assert rep["torus surface"]["betti"] == [1, 2, 1]
+    assert rep["torus surface"]["cohomology_generators"] == 2
+    assert rep["thick torus shell (tets)"]["betti"] == [1, 2, 1, 0]
+    assert rep["thick torus shell (tets)"]["cohomology_generators"] == 2
+    res = subprocess.run([*cmd, "--help"], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0 and "topology" in res.stdout
