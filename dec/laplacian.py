@@ -1,0 +1,151 @@
+r"""Hodge Laplacians of a simplicial complex embedded in :math:`\mathbb{R}^d`, in weak form.
+
+The Hodge Laplacian of degree k acting on k-cochains is assembled in weak (stiffness) form
+
+.. math::
+
+    L_k = \underbrace{d_k^T \star_{k+1} d_k}_{\text{up}}
+        + \underbrace{\star_k d_{k-1} \star_{k-1}^{-1} d_{k-1}^T \star_k}_{\text{down}},
+
+with :math:`d_k` = ``sc.d(k)`` and the Hodge stars of :func:`dec.metric.star`. The strong form
+is :math:`\star_k^{-1} L_k = \delta_{k+1} d_k + d_{k-1}\delta_k`. :math:`L_k` is symmetric;
+with positive diagonal stars (always for ``"barycentric"``; for ``"circumcentric"`` on
+well-centred meshes, see :func:`dec.metric.non_positive_star_entries`) it is positive
+semidefinite, and by the discrete Hodge theorem
+
+.. math:: \dim\ker L_k = \dim\ker d_k \cap \ker (d_{k-1}^T \star_k) = b_k,
+
+the k-th Betti number over the reals (:math:`\ker L_k = \ker(\text{up}) \cap
+\ker(\text{down})` because both parts are semidefinite, and the harmonic cochains represent
+:math:`H^k(K;\mathbb{R})` one to one).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from dec.complex import SimplicialComplex
+from dec.metric import (
+    _STAR_KINDS,
+    StarKind,
+    _check_degree,
+    _check_kind,
+    _geometry,
+    star,
+    star_inverse,
+)
+
+__all__ = ["laplacian", "laplacian_parts"]
+
+
+def _symmetric(A) -> sp.csr_matrix:
+    """(A + A^T)/2 as CSR: exact symmetry (the products differ from their transposes only by
+    rounding, which ``a + b == b + a`` removes)."""
+    A = sp.csr_matrix(A)
+    S = ((A + A.T) * 0.5).tocsr()
+    S.sort_indices()
+    return S
+
+
+def laplacian_parts(sc: SimplicialComplex, k: int,
+                    kind: StarKind = "barycentric") -> tuple[sp.csr_matrix, sp.csr_matrix | None]:
+    r"""The two parts of the weak Hodge Laplacian :math:`L_k` = ``up + down``.
+
+    .. math::
+
+        \text{up} = d_k^T \star_{k+1} d_k, \qquad
+        \text{down} = \star_k d_{k-1} \star_{k-1}^{-1} d_{k-1}^T \star_k.
+
+    ``up`` exists in every degree (for ``k = n`` it is the zero matrix, since ``sc.d(n)`` is
+    the zero map); ``down`` is ``None`` for ``k = 0`` (there is no :math:`d_{-1}`). Both are
+    symmetric, and positive semidefinite when the stars involved are positive.
+
+    Parameters
+    ----------
+    sc : SimplicialComplex
+        Pure, with ``points`` of shape ``(N, d)``, ``sc.dim <= d``, no degenerate top simplex.
+    k : int
+        Degree, ``0 <= k <= sc.dim``.
+    kind : {"barycentric", "circumcentric", "galerkin"}
+        Hodge star (:func:`dec.metric.star`). ``"galerkin"`` (Whitney mass matrices) is
+        accepted only for ``k = 0``, where the down part is absent.
+
+    Returns
+    -------
+    up : scipy.sparse.csr_matrix, shape ``(n_k, n_k)``
+    down : scipy.sparse.csr_matrix of shape ``(n_k, n_k)``, or None when ``k = 0``
+
+    Raises
+    ------
+    ValueError
+        ``kind="galerkin"`` with ``k > 0`` (the down part needs the inverse of the Whitney
+        mass matrix :math:`M_{k-1}`, which is dense); a circumcentric :math:`\star_{k-1}`
+        with a zero entry (not invertible; raised by :func:`dec.metric.star_inverse`); an
+        unknown ``kind``; or any error of :func:`dec.metric.star`.
+    """
+    kind = _check_kind(kind, _STAR_KINDS, "Hodge star")
+    _geometry(sc)
+    k = _check_degree(sc, k)
+    if kind == "galerkin" and k > 0:
+        raise ValueError(
+            f"the galerkin Hodge Laplacian of degree {k} needs the inverse of the Whitney mass "
+            f"matrix M_{k - 1} in its down part M_{k} d M_{k - 1}^-1 d^T M_{k}, and that inverse "
+            "is dense; only k = 0 is assembled. For k > 0 use a diagonal star "
+            "('barycentric' or 'circumcentric') or solve the mixed system with the factored "
+            "mass matrix (dec.solvers.spd_factor(star(sc, k - 1, 'galerkin')))")
+    n = sc.dim
+    nk = sc.n_simplices(k)
+    if k < n:
+        dk = sc.d(k)
+        up = _symmetric(dk.T @ star(sc, k + 1, kind) @ dk)
+    else:
+        up = sp.csr_matrix((nk, nk), dtype=np.float64)
+    if k == 0:
+        return up, None
+    dkm = sc.d(k - 1)                                      # (n_k, n_{k-1})
+    sk = star(sc, k, kind)
+    down = _symmetric(sk @ dkm @ star_inverse(sc, k - 1, kind) @ dkm.T @ sk)
+    return up, down
+
+
+def laplacian(sc: SimplicialComplex, k: int, kind: StarKind = "barycentric") -> sp.csr_matrix:
+    r"""Hodge Laplacian of degree k in weak (stiffness) form.
+
+    .. math::
+
+        L_k = d_k^T \star_{k+1} d_k + \star_k d_{k-1} \star_{k-1}^{-1} d_{k-1}^T \star_k,
+
+    dropping the first term for ``k = n`` and the second for ``k = 0``. Symmetric (exactly:
+    assembled as :math:`(A + A^T)/2`); positive semidefinite for ``"barycentric"`` and for
+    ``"circumcentric"`` on well-centred meshes. For any positive diagonal star the kernel has
+    dimension :math:`b_k` (Hodge theorem: the harmonic k-cochains represent the real
+    cohomology :math:`H^k`). ``L_0`` has zero row sums; for a triangle mesh ``L_0`` with the
+    circumcentric star is the cotangent Laplacian (``-igl.cotmatrix``), and with
+    ``"galerkin"`` it is the P1 finite-element stiffness matrix for any ``n`` (for
+    tetrahedra the circumcentric ``L_0`` differs from it unless the faces are equilateral).
+
+    Parameters
+    ----------
+    sc : SimplicialComplex
+        Pure, with ``points`` of shape ``(N, d)``, ``sc.dim <= d``, no degenerate top simplex.
+    k : int
+        Degree, ``0 <= k <= sc.dim``.
+    kind : {"barycentric", "circumcentric", "galerkin"}
+        Hodge star (:func:`dec.metric.star`); ``"galerkin"`` only for ``k = 0``.
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix of shape ``(n_k, n_k)``, float64.
+
+    Raises
+    ------
+    ValueError
+        As :func:`laplacian_parts`.
+    """
+    up, down = laplacian_parts(sc, k, kind)
+    if down is None:
+        return up
+    L = (up + down).tocsr()
+    L.sort_indices()
+    return L

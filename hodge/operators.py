@@ -1,0 +1,147 @@
+r"""Face-based operators on a closed oriented triangle mesh (report Section 1.1).
+
+Layout: a face-based tangent field is an ``(m, 3)`` array; as a vector it is ``v.reshape(-1)``
+(interleaved: entry ``3 t + c`` is component ``c`` of face ``t``). Edges are the rows of
+``sc.simplices(1)`` oriented from the smaller to the larger label; faces keep the input order
+and the (consistent) input orientation, whose normal :math:`n_t = (b-a)\times(c-a)/|\cdot|`
+defines the rotation :math:`J u = n_t \times u`.
+
+All matrices are scipy.sparse CSR; no ``(elements x elements)`` dense matrix is formed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+from dec import SimplicialComplex
+
+__all__ = [
+    "barycentric_gradients",
+    "curl",
+    "face_areas",
+    "face_mass",
+    "face_normals",
+    "gradient",
+    "local_potential_field",
+    "rotated_edge_gradient",
+]
+
+
+def face_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    r""":math:`a_t = \tfrac12 |(b - a) \times (c - a)|`, shape ``(m,)``."""
+    return 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]),
+                                axis=1)
+
+
+def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    r"""Unit normals :math:`n_t = (b-a)\times(c-a) / 2 a_t` of the oriented faces ``(m, 3)``."""
+    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    return n / np.linalg.norm(n, axis=1, keepdims=True)
+
+
+def barycentric_gradients(V: np.ndarray, F: np.ndarray) -> np.ndarray:
+    r"""Gradients of the hat functions, ``(m, 3, 3)``: ``[t, i]`` is :math:`\nabla B_{F[t,i],t}`.
+
+    :math:`\nabla B_{i,t} = n_t \times e_{jk} / (2 a_t)` for the oriented face ``(i, j, k)``
+    (report 1.1); equivalently :math:`h/|h|^2` with :math:`h` the altitude vector from edge
+    ``jk`` to vertex ``i`` (independent of the orientation).
+    """
+    n = face_normals(V, F)
+    twice_area = 2.0 * face_areas(V, F)
+    out = np.empty((len(F), 3, 3))
+    for i in range(3):
+        j, k = (i + 1) % 3, (i + 2) % 3
+        e = V[F[:, k]] - V[F[:, j]]
+        out[:, i] = np.cross(n, e) / twice_area[:, None]
+    return out
+
+
+def gradient(V: np.ndarray, F: np.ndarray, n_vertices: int) -> sp.csr_matrix:
+    r"""``G_V`` (``3|F| x |V|``): :math:`(G_V f)_t = \sum_{v \in t} f_v \nabla B_{v,t}` (report 1.1).
+
+    Tangent and constant per face; the kernel is the constants on each component.
+    """
+    g = barycentric_gradients(V, F)                       # (m, 3 corners, 3 comps)
+    m = len(F)
+    rows = (3 * np.arange(m)[:, None, None] + np.arange(3)[None, None, :]).repeat(3, axis=1)
+    cols = np.broadcast_to(F[:, :, None], (m, 3, 3))
+    G = sp.csr_matrix((g.ravel(), (rows.ravel(), cols.ravel())), shape=(3 * m, n_vertices))
+    G.sum_duplicates()
+    return G
+
+
+def face_mass(V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
+    r"""``M_X`` (``3|F| x 3|F|``): diagonal, face area repeated on the 3 components, so that
+    :math:`\langle u, v\rangle = \int_S u\cdot v = u^T M_X v` for face-constant fields."""
+    return sp.diags(np.repeat(face_areas(V, F), 3)).tocsr()
+
+
+def curl(sc: SimplicialComplex, V: np.ndarray) -> sp.csr_matrix:
+    r"""``C`` (``|E| x 3|F|``), finite-volume curl of report 1.1.
+
+    :math:`(Cv)_e = (v_{t_1} - v_{t_2}) \cdot e` for edge ``e = (a, b)``, ``a < b``, vector
+    :math:`p_b - p_a`, with :math:`t_1` the face on its left (whose orientation traverses
+    ``a -> b``) and :math:`t_2` the face on its right: the circulation of ``v`` around the
+    boundary of :math:`t_1 \cup t_2` (Stokes). In matrix form
+    ``C[e, 3t + c] = boundary(2, oriented=True)[e, t] * (p_b - p_a)[c]``; ``C G_V = 0`` because
+    gradients are tangent-continuous across edges.
+    """
+    B = sp.coo_matrix(sc.boundary(2, oriented=True))
+    E = sc.simplices(1)
+    evec = V[E[:, 1]] - V[E[:, 0]]
+    rows = np.repeat(B.row, 3)
+    cols = (3 * B.col[:, None] + np.arange(3)).ravel()
+    vals = (B.data[:, None] * evec[B.row]).ravel()
+    C = sp.csr_matrix((vals, (rows, cols)), shape=(B.shape[0], 3 * B.shape[1]))
+    C.sum_duplicates()
+    return C
+
+
+def rotated_edge_gradient(sc: SimplicialComplex, V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
+    r"""``J G_E`` computed directly (report 1.1, Remark): the rotation by :math:`\pi/2` of the
+    mid-edge (Crouzeix-Raviart) gradient.
+
+    The mid-edge hat function of edge ``e`` in face ``t`` is :math:`\psi_e = 1 - 2 B_{o,t}` with
+    ``o`` the vertex opposite ``e``, so :math:`(J G_E g)_t = \sum_{e \in t} g_e\, n_t \times
+    (-2 \nabla B_{o,t})`. Independent of :func:`curl`; the report states that it equals
+    :math:`M_X^{-1} C^T` in 2D, and the tests check it to round-off.
+    """
+    g = barycentric_gradients(V, F)
+    n = face_normals(V, F)
+    m = len(F)
+    rows, cols, vals = [], [], []
+    for i in range(3):                                   # corner i is opposite edge (j, k)
+        j, k = (i + 1) % 3, (i + 2) % 3
+        e = sc.index(1, F[:, [j, k]])
+        w = np.cross(n, -2.0 * g[:, i])
+        rows.append(3 * np.arange(m)[:, None] + np.arange(3))
+        cols.append(np.broadcast_to(e[:, None], (m, 3)))
+        vals.append(w)
+    R = sp.csr_matrix((np.concatenate(vals).ravel(),
+                       (np.concatenate(rows).ravel(), np.concatenate(cols).ravel())),
+                      shape=(3 * m, sc.n_simplices(1)))
+    R.sum_duplicates()
+    return R
+
+
+def local_potential_field(sc: SimplicialComplex, V: np.ndarray, F: np.ndarray,
+                          omega: np.ndarray) -> np.ndarray:
+    r"""Face-constant field of a closed 1-cochain: on each face the gradient of the linear
+    function with :math:`f_a = 0, f_b = \omega(ab), f_c = \omega(ac)`, i.e.
+    :math:`u_t = \omega(ab)\nabla B_b + \omega(ac)\nabla B_c`. Its tangential components
+    along each edge equal :math:`\omega(e)/|e|`, so :math:`C u = 0` and ``u`` integrates to
+    :math:`\omega` along every edge (exactly when :math:`d\omega = 0` on the face).
+
+    ``omega`` is ``(n_E,)`` or ``(n_E, c)``; returns ``(m, 3)`` or ``(c, m, 3)``.
+    """
+    omega = np.asarray(omega, dtype=np.float64)
+    cols = omega.reshape(len(omega), -1)
+    g = barycentric_gradients(V, F)
+    e_ab = sc.index(1, F[:, [0, 1]])
+    e_ac = sc.index(1, F[:, [0, 2]])
+    s_ab = np.where(F[:, 0] < F[:, 1], 1.0, -1.0)
+    s_ac = np.where(F[:, 0] < F[:, 2], 1.0, -1.0)
+    out = (s_ab[None, :, None] * cols[e_ab].T[:, :, None] * g[None, :, 1]
+           + s_ac[None, :, None] * cols[e_ac].T[:, :, None] * g[None, :, 2])
+    return out[0] if omega.ndim == 1 else out
