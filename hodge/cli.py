@@ -4,9 +4,11 @@ Sub-commands:
 
 * ``hodge topology MESH [--json]``: counts, Betti numbers (gudhi), Euler characteristic,
   genus, closed / manifold / orientable, boundary loops, components of a triangle or tet mesh;
-* ``hodge demo [--json]``: the topology report of the built-in meshes (a torus surface and a
-  thick torus shell of tets) with their cohomology generators; it becomes the implicit-torus
-  decomposition when that lands.
+* ``hodge decompose MESH [--field FILE.npy | --field-kind ...] [--seed N] [--out DIR] [--json]``:
+  explicit Helmholtz-Hodge decomposition with its topology report;
+* ``hodge demo [--out DIR] [--json]``: the explicit decomposition of a built-in field on a
+  built-in torus, and the topology of a built-in thick torus shell of tets (it becomes the
+  implicit-torus decomposition when that lands).
 
 Bad input (missing file, unreadable mesh, malformed cells) exits with status 2 and a one-line
 reason on stderr, never a traceback (``--traceback`` shows it for debugging).
@@ -57,30 +59,139 @@ def cmd_topology(args) -> int:
     return 0
 
 
-def cmd_demo(args) -> int:
-    from dec import SimplicialComplex
-    from dec import primitives as P
-    from dec.cohomology import cohomology_basis
+FIELD_KINDS = ("random", "gradient", "rotated", "harmonic", "mixed")
 
-    out = {}
-    for name, (V, S) in (("torus surface", P.torus()), ("thick torus shell (tets)",
-                                                          P.thick_torus())):
-        t0 = time.perf_counter()
-        report = _topology_report(V, S)
-        W = cohomology_basis(SimplicialComplex(S))
-        report["cohomology_generators"] = int(W.shape[1])
-        report["seconds"] = round(time.perf_counter() - t0, 3)
-        out[name] = report
-    if args.json:
-        print(json.dumps(out))
+
+def _make_field(dcp, kind: str, seed: int):
+    """A built-in face field on the mesh of ``dcp``: smooth potentials of the coordinates."""
+    import numpy as np
+
+    from hodge import operators as ops
+
+    rng = np.random.default_rng(seed)
+    V, F = dcp.V, dcp.F
+    n = ops.face_normals(V, F)
+    x, y, z = (V - V.mean(axis=0)).T
+    a = rng.standard_normal(3)
+    f = a[0] * x * y + a[1] * z + a[2] * x ** 2             # smooth vertex potentials
+    g = a[2] * y * z + a[0] * x - a[1] * z ** 2
+    grad = (dcp.G_V @ f).reshape(-1, 3)
+    rot = np.cross(n, (dcp.G_V @ g).reshape(-1, 3))
+    H = dcp.harmonic_basis()
+    harm = np.tensordot(rng.standard_normal(len(H)), H, axes=1) if len(H) else 0 * grad
+    if kind == "random":
+        v = rng.standard_normal((len(F), 3))
+        return v - np.einsum("ij,ij->i", v, n)[:, None] * n
+    if kind == "gradient":
+        return grad
+    if kind == "rotated":
+        return rot
+    if kind == "harmonic":
+        if not len(H):
+            raise ValueError("the mesh has genus 0: it has no harmonic fields")
+        return harm
+    scale = np.sqrt(np.mean(grad ** 2))
+    hs = np.sqrt(np.mean(harm ** 2)) if len(H) else 1.0
+    return grad + rot + harm * (scale / hs)
+
+
+def _decomposition_report(res, extra: dict | None = None) -> dict:
+    rep = dict(res.report)
+    if extra:
+        rep.update(extra)
+    return rep
+
+
+def _print_decomposition(title: str, rep: dict) -> bool:
+    ok = rep["harmonic_dim"] == rep["expected_harmonic_dim"]
+    rows = {
+        "V / E / F": f"{rep['vertices']} / {rep['edges']} / {rep['faces']}",
+        "components": rep["components"],
+        "Betti numbers (gudhi, Z/2)": rep["betti"],
+        "genus (per component)": f"{rep['genus']} {rep['component_genera']}",
+        "harmonic dim: expected 2g / found":
+            f"{rep['expected_harmonic_dim']} / {rep['harmonic_dim']}  "
+            f"{'PASS' if ok else 'FAIL'}",
+        "orthogonality residual": f"{rep['orthogonality_residual']:.2e}",
+        "reconstruction residual": f"{rep['reconstruction_residual']:.2e}",
+        "harmonic residual (off span)": f"{rep['harmonic_residual']:.2e}",
+        "solver backend": rep["backend"],
+    }
+    _print_table(title, rows)
+    print("  time per stage (s): " + ", ".join(f"{k} {v:.3f}"
+                                              for k, v in rep["timings"].items()))
+    return ok
+
+
+def _write_parts(out_dir, V, F, res, v) -> list[str]:
+    from pathlib import Path
+
+    import numpy as np
+
+    from meshing.io import write_mesh
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    parts = {"input": v, "curl_free": res.curl_free, "div_free": res.div_free,
+             "harmonic": res.harmonic}
+    np.savez(out / "decomposition.npz", V=V, F=F, f=res.f, g=res.g, **parts)
+    write_mesh(out / "decomposition.vtu", V, F, cell_data=parts)
+    return [str(out / "decomposition.npz"), str(out / "decomposition.vtu")]
+
+
+def cmd_decompose(args) -> int:
+    import numpy as np
+
+    from hodge import Decomposer
+    from meshing.io import read_mesh
+
+    V, F, _ = read_mesh(args.mesh)
+    if F.shape[1] != 3:
+        raise ValueError(f"{args.mesh} is a tet mesh; the explicit decomposition needs a "
+                         "closed triangle mesh")
+    dcp = Decomposer(V, F)
+    if args.field:
+        try:
+            v = np.load(args.field)
+        except (OSError, ValueError) as exc:
+            raise ValueError(f"cannot read field file {args.field}: {exc}") from exc
     else:
-        for name, report in out.items():
-            _print_table(name, report)
-        ok = all(r["cohomology_generators"] == r["betti"][1] for r in out.values())
-        print(f"cohomology generators = b1 on every mesh: {'PASS' if ok else 'FAIL'}")
-        if not ok:
-            return 1
-    return 0
+        v = _make_field(dcp, args.field_kind, args.seed)
+    res = dcp.decompose(v)
+    rep = _decomposition_report(res, {"mesh": args.mesh, "field": args.field or
+                                      args.field_kind})
+    if args.out:
+        rep["written"] = _write_parts(args.out, dcp.V, dcp.F, res, v)
+    if args.json:
+        print(json.dumps(rep))
+        return 0
+    ok = _print_decomposition(f"explicit Helmholtz-Hodge decomposition of {args.mesh}", rep)
+    for path in rep.get("written", []):
+        print(f"  wrote {path}")
+    return 0 if ok else 1
+
+
+def cmd_demo(args) -> int:
+    from dec import primitives as P
+    from hodge import Decomposer
+
+    V, F = P.torus(n_major=64, n_minor=32)
+    dcp = Decomposer(V, F)
+    v = _make_field(dcp, "mixed", args.seed)
+    res = dcp.decompose(v)
+    rep = _decomposition_report(res, {"mesh": "built-in torus (R=1, r=0.4, 64 x 32)",
+                                      "field": "mixed"})
+    shell = _topology_report(*P.thick_torus())
+    if args.out:
+        rep["written"] = _write_parts(args.out, dcp.V, dcp.F, res, v)
+    if args.json:
+        print(json.dumps({"explicit_torus": rep, "thick_torus_shell": shell}))
+        return 0
+    ok = _print_decomposition("explicit Helmholtz-Hodge decomposition, built-in torus", rep)
+    _print_table("topology of the built-in thick torus shell (tets)", shell)
+    for path in rep.get("written", []):
+        print(f"  wrote {path}")
+    return 0 if ok else 1
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -97,9 +208,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("mesh", help="mesh file (.obj .off .ply .stl .vtu .vtk .msh .mesh)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_topology)
-    p = sub.add_parser("demo", help="topology report of the built-in meshes",
-                       description="Topology report and cohomology generators of a built-in "
-                                   "torus surface and thick torus shell.")
+    p = sub.add_parser("decompose", help="explicit Helmholtz-Hodge decomposition of a field "
+                                         "on a closed triangle mesh",
+                       description="Decompose a face-based tangent field into curl-free, "
+                                   "divergence-free and harmonic parts (report Section 1), "
+                                   "with the topology check harmonic dim = 2g.")
+    p.add_argument("mesh", help="closed triangle mesh (.obj .off .ply .stl .vtu .msh)")
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--field", metavar="FILE.npy", help="(m, 3) face field, one row per face")
+    src.add_argument("--field-kind", choices=FIELD_KINDS, default="random",
+                     help="built-in field (default: random)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--out", metavar="DIR", help="write the parts (npz and vtu) to DIR")
+    p.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    p.set_defaults(func=cmd_decompose)
+    p = sub.add_parser("demo", help="decompose a built-in field on a built-in torus",
+                       description="Explicit decomposition of a mixed field on a built-in "
+                                   "torus with its topology report, and the topology of a "
+                                   "built-in thick torus shell of tets.")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--out", metavar="DIR", help="write the parts (npz and vtu) to DIR")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_demo)
     return parser

@@ -244,15 +244,16 @@ class Decomposer:
         """Decompose a face-based field ``v`` ``(m, 3)``; see the module docstring."""
         topo = self.topology
         vt, normal_rel = self._check_field(v)
+        solver_V, solver_E, H = self._solver_V, self._solver_E, self._harmonic   # factor once
         t0 = time.perf_counter()
         x = vt.reshape(-1)
-        f = self._solver_V.solve(self.D @ x)
-        g = self._solver_E.solve(self.C @ x)
+        f = solver_V.solve(self.D @ x)
+        g = solver_E.solve(self.C @ x)
         t_solve = time.perf_counter() - t0
         gf = self.G_V @ f
         jg = self.JG_E @ g
         h = x - gf - jg
-        H = self._harmonic.reshape(len(self._harmonic), 3 * len(self.F))
+        H = H.reshape(len(H), 3 * len(self.F))
         M = self.M_X
         t1 = time.perf_counter()
         norm_v = float(np.sqrt(x @ (M @ x)))

@@ -107,15 +107,90 @@ def test_stl_is_welded(tmp_path):
     assert len(V2) == len(V) and len(F2) == len(F)
 
 
-def test_console_script_and_demo():
+def test_console_script_and_demo(tmp_path):
     exe = Path(sys.executable).with_name("hodge")
     cmd = [str(exe)] if exe.exists() else [sys.executable, "-m", "hodge.cli"]
-    res = subprocess.run([*cmd, "demo", "--json"], capture_output=True, text=True, timeout=300)
+    res = subprocess.run([*cmd, "demo", "--json", "--out", str(tmp_path)], capture_output=True,
+                         text=True, timeout=300)
     assert res.returncode == 0, res.stderr
     rep = json.loads(res.stdout)
-    assert rep["torus surface"]["betti"] == [1, 2, 1]
-    assert rep["torus surface"]["cohomology_generators"] == 2
-    assert rep["thick torus shell (tets)"]["betti"] == [1, 2, 1, 0]
-    assert rep["thick torus shell (tets)"]["cohomology_generators"] == 2
+    tor = rep["explicit_torus"]
+    assert tor["betti"] == [1, 2, 1] and tor["harmonic_dim"] == tor["expected_harmonic_dim"] == 2
+    assert tor["orthogonality_residual"] < 1e-10 and tor["reconstruction_residual"] < 1e-12
+    assert rep["thick_torus_shell"]["betti"] == [1, 2, 1, 0]
+    assert (tmp_path / "decomposition.vtu").exists()
+    res = subprocess.run([*cmd, "demo"], capture_output=True, text=True, timeout=300)
+    assert res.returncode == 0 and "PASS" in res.stdout
     res = subprocess.run([*cmd, "--help"], capture_output=True, text=True, timeout=60)
-    assert res.returncode == 0 and "topology" in res.stdout
+    assert res.returncode == 0 and "topology" in res.stdout and "decompose" in res.stdout
+    for sub in ("topology", "decompose", "demo"):
+        res = subprocess.run([*cmd, sub, "--help"], capture_output=True, text=True, timeout=60)
+        assert res.returncode == 0 and "usage" in res.stdout
+
+
+DECOMPOSE_KEYS = {"genus", "betti", "expected_harmonic_dim", "harmonic_dim",
+                  "orthogonality_residual", "reconstruction_residual", "timings"}
+
+
+@pytest.mark.parametrize("kind", ["random", "gradient", "rotated", "harmonic", "mixed"])
+def test_decompose_json_field_kinds(tmp_path, capsys, kind):
+    V, F = P.genus_surface(2)
+    path = tmp_path / "g2.obj"
+    write_mesh(path, V, F)
+    rep = run_json(capsys, "decompose", str(path), "--field-kind", kind, "--json")
+    assert DECOMPOSE_KEYS <= set(rep)
+    assert rep["genus"] == 2 and rep["harmonic_dim"] == 4 and rep["betti"] == [1, 4, 1]
+    assert rep["orthogonality_residual"] < 1e-10 and rep["reconstruction_residual"] < 1e-12
+
+
+def test_decompose_field_file_and_out(tmp_path, capsys):
+    import meshio
+
+    V, F = P.torus()
+    path = tmp_path / "t.off"
+    write_mesh(path, V, F)
+    v = np.cross(np.random.default_rng(0).standard_normal((len(F), 3)), [0, 0, 1.0])
+    np.save(tmp_path / "v.npy", v)
+    with pytest.warns(UserWarning, match="not tangent"):
+        rep = run_json(capsys, "decompose", str(path), "--field", str(tmp_path / "v.npy"),
+                       "--out", str(tmp_path / "o"), "--json")
+    assert rep["normal_component"] > 0
+    data = np.load(tmp_path / "o" / "decomposition.npz")
+    from hodge.operators import face_normals
+
+    n = face_normals(data["V"], data["F"])
+    tangent = v - np.einsum("ij,ij->i", v, n)[:, None] * n          # the field decomposed
+    np.testing.assert_allclose(data["curl_free"] + data["div_free"] + data["harmonic"],
+                               tangent, atol=1e-12 * np.abs(v).max())
+    m = meshio.read(tmp_path / "o" / "decomposition.vtu")
+    assert set(m.cell_data) >= {"curl_free", "div_free", "harmonic", "input"}
+
+
+@pytest.mark.parametrize("make, fragment", [
+    (lambda d: P.torus()[1][1:], "1 boundary loop"),
+    (lambda d: P.klein_bottle()[1], "not orientable"),
+])
+def test_decompose_bad_meshes_exit_2(tmp_path, capsys, make, fragment):
+    F = make(None)
+    V = P.klein_bottle()[0] if "orientable" in fragment else P.torus()[0]
+    path = tmp_path / "bad.off"
+    write_mesh(path, V, F)
+    assert main(["decompose", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert fragment in err and len(err.strip().splitlines()) == 1
+
+
+def test_decompose_wrong_field_shape_exit_2(tmp_path, capsys):
+    V, F = P.torus()
+    path = tmp_path / "t.off"
+    write_mesh(path, V, F)
+    np.save(tmp_path / "v.npy", np.zeros((3, 3)))
+    assert main(["decompose", str(path), "--field", str(tmp_path / "v.npy")]) == 2
+    assert "shape (576, 3)" in capsys.readouterr().err
+    assert main(["decompose", str(path), "--field", str(tmp_path / "missing.npy")]) == 2
+    assert main(["decompose", str(path), "--field-kind", "harmonic"]) == 0
+    V, F = P.icosphere(1)
+    write_mesh(tmp_path / "s.off", V, F)
+    capsys.readouterr()
+    assert main(["decompose", str(tmp_path / "s.off"), "--field-kind", "harmonic"]) == 2
+    assert "genus 0" in capsys.readouterr().err
