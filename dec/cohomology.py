@@ -57,9 +57,9 @@ Method ``"general"`` (any complex: surfaces with boundary, non-orientable, tet m
 Filter the 2-skeleton as vertices (0), edges of :math:`T` (1), the other edges :math:`N` (2),
 triangles (3) and run gudhi's persistence over :math:`\mathbb{Z}/p` (``prime``, default
 :data:`LARGE_PRIME` = 10007; gudhi accepts primes up to 46337 but its set-up time grows like
-:math:`p^2`: 0.1 s for 10007, 1.9 s for 46337). All tree edges die as 0-dimensional deaths (a forest has no
-cycle) and the edges of :math:`N` are all 1-dimensional births (the tree spans every
-component). The edges of :math:`N` are split into :math:`P` (killed, paired with a triangle of
+:math:`p^2`: 0.1 s for 10007, 1.9 s for 46337). All tree edges are 0-dimensional deaths (a
+forest has no cycle) and the edges of :math:`N` are all 1-dimensional births (the tree spans
+every component). The edges of :math:`N` are split into :math:`P` (killed, paired with a triangle of
 :math:`K`) and :math:`L` (essential, infinite death, :math:`|L| = b_1(\mathbb{Z}/p)`).
 
 *The square matrix* :math:`d_1[K, P]` *is invertible.* By the persistence pairing, the boundary
@@ -81,13 +81,15 @@ all :math:`b_1` right-hand sides. This also shows that a closed cochain vanishin
 \partial_2`, i.e. when :math:`H_1(K;\mathbb{Z})` has no :math:`p`-torsion; this is not
 assumed but checked (the residual over *all* triangles).
 
-Why SuperLU on the square system and not normal equations
-(:math:`d_1[:, P]^T d_1[:, P]` through :func:`dec.solvers.spd_factor`): the normal equations
-square the condition number (about :math:`10^{10}` and more on 10^6-simplex meshes, where the
-residual check at :math:`10^{-10}` then fails), and were not faster: on a 10^6-tet shell both
-factorisations took a few seconds (measured; numbers in the report of this module's author).
-The square system keeps the values exact to round-off, and they are snapped to integers when
-all lie within :math:`10^{-8}` of one (the usual case; the checks run on the snapped values).
+Why SuperLU on the square system and not the normal equations
+:math:`d_1[:, P]^T d_1[:, P]\, w_P = -d_1[:, P]^T d_1[:, l]` through
+:func:`dec.solvers.spd_factor` (CHOLMOD), measured on a thick torus shell of 10^6 Kuhn
+tetrahedra (``|P|`` = 1.17e6): ``splu`` of :math:`d_1[K, P]` (COLAMD) takes 1.4 s with
+:math:`L + U` holding 4.3e6 entries for 2.8e6 in the matrix (it is nearly triangular) and gives
+the exact integers; CHOLMOD on the normal equations takes 29 s (3D fill-in) and misses the
+integers by 2e-9 (squared condition number). On a 10^6-triangle torus both take 0.85 s. The
+values are snapped to integers when all lie within :math:`10^{-8}` of one (the usual case; the
+checks run on the returned values).
 
 Only the 2-skeleton enters: :math:`H^1` and the edge-triangle pairs do not depend on the
 higher simplices, so tetrahedra are never given to gudhi.
@@ -508,8 +510,8 @@ def _persistence(st, field: int, top: int) -> None:
 
 
 def _essential_b1(st) -> int:
-    iv = st.persistence_intervals_in_dimension(1)
-    return int(np.isinf(iv[:, 1]).sum()) if len(iv) else 0
+    b = st.betti_numbers()              # numbers of infinite intervals, counted by gudhi
+    return int(b[1]) if len(b) > 1 else 0
 
 
 def _compare_fields(b2: int, bp: int, prime: int) -> None:
@@ -599,6 +601,8 @@ def _edge_pairs(sc: SimplicialComplex, st):
     fin = np.nonzero(edge & (ld == 3))[0]
     ess_rows = sc.index(1, fb[ob[ess, None] + np.arange(2)])
     killed = sc.index(1, fb[ob[fin, None] + np.arange(2)])
+    if sc.dim < 2:                         # a graph: nothing is killed
+        return ess_rows, killed, np.zeros(0, dtype=np.int64)
     killers = sc.index(2, fd[od[fin, None] + np.arange(3)])
     return ess_rows, killed, killers
 

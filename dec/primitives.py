@@ -230,13 +230,16 @@ def icosphere(subdivisions=2, radius=1.0):
     return np.ascontiguousarray(V * radius, dtype=np.float64), F.astype(np.int64)
 
 
-def torus(R=1.0, r=0.4, n_major=24, n_minor=12):
+def torus(R=1.0, r=0.4, n_major=24, n_minor=12, staggered=False):
     r"""Parametric torus of revolution around the z axis.
 
     The vertex ``(i, j)`` sits at major angle :math:`u = 2\pi i / n_{major}` and minor angle
     :math:`v = 2\pi j / n_{minor}`:
     :math:`((R + r\cos v)\cos u, (R + r\cos v)\sin u, r\sin v)`. Each grid quad is split into
-    2 triangles.
+    2 triangles. With ``staggered=True`` every odd ring is shifted by half a cell in ``u`` and
+    the triangles follow the shifted lattice: with the default proportions (``n_major = 2
+    n_minor``) all triangles are acute, so the circumcentric (cotan) Hodge star is positive,
+    whereas the plain grid has right-angled pairs (zero cotan weights on the diagonals).
 
     Parameters
     ----------
@@ -247,7 +250,9 @@ def torus(R=1.0, r=0.4, n_major=24, n_minor=12):
     n_major : int, default 24
         Cells around the z axis (>= 3).
     n_minor : int, default 12
-        Cells around the tube (>= 3).
+        Cells around the tube (>= 3; even when ``staggered``).
+    staggered : bool, default False
+        Shift odd rings by half a cell (a near-equilateral lattice).
 
     Returns
     -------
@@ -271,11 +276,24 @@ def torus(R=1.0, r=0.4, n_major=24, n_minor=12):
         raise ValueError(f"need R > r for an embedded torus, got R={R}, r={r}")
     n_major = _int_arg("n_major", n_major, 3, _PERIODIC)
     n_minor = _int_arg("n_minor", n_minor, 3, _PERIODIC)
-    u = 2.0 * np.pi * np.arange(n_major) / n_major
-    v = 2.0 * np.pi * np.arange(n_minor) / n_minor
-    U, W = np.meshgrid(u, v, indexing="ij")
+    if staggered and n_minor % 2:
+        raise ValueError(f"a staggered torus needs an even n_minor, got {n_minor}")
+    I, J = np.meshgrid(np.arange(n_major), np.arange(n_minor), indexing="ij")
+    U = 2.0 * np.pi * (I + (0.5 * (J % 2) if staggered else 0.0)) / n_major
+    W = 2.0 * np.pi * J / n_minor
     rho = R + r * np.cos(W)
     V = np.stack([rho * np.cos(U), rho * np.sin(U), r * np.sin(W)], axis=-1).reshape(-1, 3)
+    if staggered:
+        def vid(i, j):
+            return (i % n_major) * n_minor + (j % n_minor)
+
+        i, j = I.ravel(), J.ravel()
+        a, b, c, d = vid(i, j), vid(i + 1, j), vid(i, j + 1), vid(i + 1, j + 1)
+        even = (j % 2) == 0
+        t1 = np.where(even[:, None], np.stack([a, b, c], 1), np.stack([a, d, c], 1))
+        t2 = np.where(even[:, None], np.stack([b, d, c], 1), np.stack([a, b, d], 1))
+        F = np.concatenate([t1, t2]).astype(np.int64)
+        return np.ascontiguousarray(V, dtype=np.float64), F
     # d/du x d/dv points outward, so parameter order (i, j) gives outward triangles
     Q = _grid_quads(n_major, n_minor,
                     lambda i, j: (i % n_major) * n_minor + (j % n_minor))

@@ -496,7 +496,7 @@ def test_unknown_kind():
     for f in (star, star_inverse):
         with pytest.raises(ValueError, match="'barycentric', 'circumcentric', 'galerkin'"):
             f(sc, 0, "voronoi")
-    with pytest.raises(ValueError, match="valid kinds: 'barycentric', 'circumcentric'$"):
+    with pytest.raises(ValueError, match=r"valid kinds: 'barycentric', 'circumcentric'$"):
         dual_volumes(sc, 0, "galerkin")
     with pytest.raises(ValueError, match="valid kinds"):
         non_positive_star_entries(sc, "dual")

@@ -451,3 +451,18 @@ def test_all_names():
 def test_bad_arguments(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_staggered_torus_is_acute_and_outward():
+    from dec import SimplicialComplex
+    from dec.metric import non_positive_star_entries
+
+    for n in (8, 16):
+        V, F = P.torus(n_major=2 * n, n_minor=n, staggered=True)
+        sc = SimplicialComplex(F, points=V)
+        assert sc.betti_numbers() == [1, 2, 1] and sc.is_consistently_oriented()
+        assert non_positive_star_entries(sc, "circumcentric") == {0: 0, 1: 0, 2: 0}
+        a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+        assert np.einsum("ij,ij->i", a, np.cross(b, c)).sum() > 0          # outward
+        for p, q, r in ((a, b, c), (b, c, a), (c, a, b)):                   # all angles acute
+            assert (np.einsum("ij,ij->i", q - p, r - p) > 0).all()
