@@ -56,11 +56,12 @@ Method ``"general"`` (any complex: surfaces with boundary, non-orientable, tet m
 ------------------------------------------------------------------------------------------
 Filter the 2-skeleton as vertices (0), edges of :math:`T` (1), the other edges :math:`N` (2),
 triangles (3) and run gudhi's persistence over :math:`\mathbb{Z}/p` (``prime``, default
-:data:`LARGE_PRIME` = 10007; gudhi accepts primes up to 46337 but its set-up time grows like
-:math:`p^2`: 0.1 s for 10007, 1.9 s for 46337). All tree edges are 0-dimensional deaths (a
-forest has no cycle) and the edges of :math:`N` are all 1-dimensional births (the tree spans
-every component). The edges of :math:`N` are split into :math:`P` (killed, paired with a triangle of
-:math:`K`) and :math:`L` (essential, infinite death, :math:`|L| = b_1(\mathbb{Z}/p)`).
+:data:`LARGE_PRIME` = 3001; gudhi accepts primes up to 46337 but its set-up time grows like
+:math:`p^2`: 9 ms for 3001, 0.1 s for 10007, 1.9 s for 46337, paid on every call). All tree
+edges are 0-dimensional deaths (a forest has no cycle) and the edges of :math:`N` are all
+1-dimensional births (the tree spans every component). The edges of :math:`N` are split into
+:math:`P` (killed, paired with a triangle of :math:`K`) and :math:`L` (essential, infinite
+death, :math:`|L| = b_1(\mathbb{Z}/p)`).
 
 *The square matrix* :math:`d_1[K, P]` *is invertible.* By the persistence pairing, the boundary
 columns :math:`\partial_2[:, K]` are a basis of :math:`\operatorname{im} \partial_2` over
@@ -132,9 +133,10 @@ __all__ = [
     "cohomology_generators",
 ]
 
-#: Default prime field of the persistence pairing (gudhi accepts primes <= 46337, with a
-#: set-up cost growing like p**2: 0.1 s for 10007, 1.9 s for 46337).
-LARGE_PRIME = 10007
+#: Default prime field of the persistence pairing. Any odd prime not dividing the torsion of
+#: H_1 works, and a wrong one is detected (module docstring); gudhi accepts primes <= 46337
+#: with a set-up cost growing like p**2 (9 ms for 3001, 0.1 s for 10007, 1.9 s for 46337).
+LARGE_PRIME = 3001
 _MAX_PRIME = 46337
 #: Accepted values of ``method``.
 METHODS = ("auto", "tree-cotree", "general")
@@ -162,7 +164,7 @@ class CohomologyGenerators:
     method : str
         ``"tree-cotree"`` or ``"general"`` (the method actually used).
     betti : dict
-        :math:`b_1` per coefficient field that was computed, e.g. ``{2: 2, 10007: 1}`` for a
+        :math:`b_1` per coefficient field that was computed, e.g. ``{2: 2, 3001: 1}`` for a
         Klein bottle; empty for tree-cotree with ``check_betti=False``.
     residual : float
         :math:`\max_j \lVert d_1 w_j \rVert_\infty / \lVert w_j \rVert_\infty` (checked
@@ -213,7 +215,7 @@ def cohomology_basis(sc: SimplicialComplex, k: int = 1, method: str = "auto", tr
     check_betti : bool, default True
         Cross-check :math:`b_1` with gudhi over :math:`\mathbb{Z}/2` and
         :math:`\mathbb{Z}/p` (the general method always runs the latter).
-    prime : int, default :data:`LARGE_PRIME` (10007)
+    prime : int, default :data:`LARGE_PRIME` (3001)
         The odd prime :math:`p` of the persistence pairing (at most 46337, gudhi's limit).
 
     Returns

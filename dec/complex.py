@@ -234,7 +234,17 @@ class SimplicialComplex:
         (q,) int64 array of row indices into :meth:`simplices` ``(k)``.
         """
         self._check_k(k)
-        rows = as_index_array(simplices, "simplices", width=k + 1)
+        if missing not in ("raise", "mask"):
+            raise ValueError(f"missing must be 'raise' or 'mask', got {missing!r}")
+        arr = np.asarray(simplices)
+        if missing == "mask" and arr.ndim == 2 and np.issubdtype(arr.dtype, np.integer) \
+                and arr.size and arr.min() < 0:
+            neg = (arr < 0).any(axis=1)
+            out = np.full(len(arr), -1, dtype=np.int64)
+            if (~neg).any():
+                out[~neg] = self.index(k, arr[~neg], missing="mask")
+            return out
+        rows = as_index_array(arr, "simplices", width=k + 1)
         rows = np.sort(rows, axis=1)
         pos, ok = self._lex_rank(k, rows)
         order = self._lex2store[k]
@@ -284,7 +294,7 @@ class SimplicialComplex:
 
     def _check_k(self, k: int, lo: int = 0, hi: int | None = None) -> None:
         hi = self._dim if hi is None else hi
-        if not isinstance(k, (int, np.integer)) or not lo <= k <= hi:
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not lo <= k <= hi:
             raise ValueError(f"dimension k must be an integer in [{lo}, {hi}], got {k!r}")
 
     def simplices(self, k: int) -> np.ndarray:
@@ -359,7 +369,9 @@ class SimplicialComplex:
         Entry 1 where the j-simplex is a face of the k-simplex. CSR, int64.
         """
         self._check_k(k)
-        self._check_k(j, 0, k - 1) if k > 0 else self._check_k(j, 0, -1)
+        if k == 0:
+            raise ValueError("incidence(k, j) needs k >= 1 (vertices have no proper faces)")
+        self._check_k(j, 0, k - 1)
         S = self._rows[k]
         combos = list(itertools.combinations(range(k + 1), j + 1))
         cols = np.concatenate([self.index(j, S[:, list(c)]) for c in combos])
@@ -684,6 +696,26 @@ class SimplicialComplex:
         if g.sum() != total:  # pragma: no cover - guarded by genus()
             raise TopologyError("per-component genera do not add up to b1/2")
         return g
+
+    # ------------------------------------------------------------------ delegations
+    def cohomology_basis(self, k: int = 1, **kwargs) -> np.ndarray:
+        """``(n_1, b_1)`` closed, non-exact 1-cochains forming a basis of
+        :math:`H^1(K; \\mathbb{R})`; see :func:`dec.cohomology.cohomology_basis`."""
+        from dec.cohomology import cohomology_basis
+
+        return cohomology_basis(self, k, **kwargs)
+
+    def star(self, k: int, kind: str = "barycentric"):
+        """Hodge star of degree ``k`` (needs ``points``); see :func:`dec.metric.star`."""
+        from dec.metric import star
+
+        return star(self, k, kind)
+
+    def laplacian(self, k: int, kind: str = "barycentric"):
+        """Weak Hodge Laplacian of degree ``k``; see :func:`dec.laplacian.laplacian`."""
+        from dec.laplacian import laplacian
+
+        return laplacian(self, k, kind)
 
     def summary(self) -> dict:
         """Counts and topology as a plain dict (used by ``hodge topology --json``)."""

@@ -17,7 +17,9 @@ semidefinite, and by the discrete Hodge theorem
 
 the k-th Betti number over the reals (:math:`\ker L_k = \ker(\text{up}) \cap
 \ker(\text{down})` because both parts are semidefinite, and the harmonic cochains represent
-:math:`H^k(K;\mathbb{R})` one to one).
+:math:`H^k(K;\mathbb{R})` one to one). ``sc.betti_numbers()`` counts over
+:math:`\mathbb{Z}/2` by default; the two agree unless the homology has 2-torsion (e.g. a
+non-orientable surface: compare with ``sc.betti_numbers(field=3)`` there).
 """
 
 from __future__ import annotations
@@ -123,7 +125,7 @@ def laplacian(sc: SimplicialComplex, k: int, kind: StarKind = "barycentric") -> 
     cohomology :math:`H^k`). ``L_0`` has zero row sums; for a triangle mesh ``L_0`` with the
     circumcentric star is the cotangent Laplacian (``-igl.cotmatrix``), and with
     ``"galerkin"`` it is the P1 finite-element stiffness matrix for any ``n`` (for
-    tetrahedra the circumcentric ``L_0`` differs from it unless the faces are equilateral).
+    tetrahedra the circumcentric ``L_0`` differs from it in general).
 
     Parameters
     ----------

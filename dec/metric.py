@@ -452,7 +452,12 @@ def star(sc: SimplicialComplex, k: int, kind: StarKind = "barycentric") -> sp.cs
 
       of :func:`dual_volumes` over :func:`volumes`. Barycentric entries are positive.
       Circumcentric entries are signed: zero or negative where the mesh is not well-centred
-      (no clamping, no epsilon; see :func:`non_positive_star_entries`).
+      (no clamping, no epsilon; see :func:`non_positive_star_entries`). On triangle meshes
+      :math:`d_0^T \star_1 d_0` (circumcentric) is the cotangent Laplacian; on tetrahedral
+      meshes it is *not* the P1 stiffness matrix in general (they agree on a regular
+      tetrahedron; edge (0, 1) of the unit corner tetrahedron has weight 1/4 against
+      1/6), although it still annihilates linear functions at interior vertices. Use
+      ``"galerkin"`` for the P1 stiffness in any dimension.
     * ``"galerkin"``: the mass matrix of the Whitney k-forms,
 
       .. math::

@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 
 TOPOLOGY_KEYS = ("vertices", "edges", "faces", "tets", "betti", "euler_characteristic",
                  "genus", "closed", "manifold", "orientable", "boundary_loops", "components")

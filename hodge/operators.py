@@ -58,7 +58,7 @@ def barycentric_gradients(V: np.ndarray, F: np.ndarray) -> np.ndarray:
 
 
 def gradient(V: np.ndarray, F: np.ndarray, n_vertices: int) -> sp.csr_matrix:
-    r"""``G_V`` (``3|F| x |V|``): :math:`(G_V f)_t = \sum_{v \in t} f_v \nabla B_{v,t}` (report 1.1).
+    r"""``G_V`` (``3|F| x |V|``), report 1.1: :math:`(G_V f)_t = \sum_{v \in t} f_v \nabla B_{v,t}`.
 
     Tangent and constant per face; the kernel is the constants on each component.
     """

@@ -78,7 +78,7 @@ class PrimalDecomposer:
         self.star2 = hodge_star(sc, 2, star).diagonal()
         self.d0 = sc.d(0)
         self.d1 = sc.boundary(2, oriented=True).T.tocsr()
-        ncomp, vlab = self.mesh._components
+        _ncomp, vlab = self.mesh._components
         S1 = sp.diags(s1)
         self._solve_0 = SingularSPDSolver(self.d0.T @ S1 @ self.d0, vlab, self.mesh.backend)
         flab = vlab[sc.index(0, sc.simplices(2)[:, :1])]

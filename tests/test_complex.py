@@ -166,6 +166,11 @@ def test_index_lookup_missing():
     with pytest.raises(KeyError, match=r"\[0, 3\]"):
         sc.index(1, np.array([[0, 3]]))
     assert sc.index(1, np.array([[0, 3], [0, 1], [9, 10]]), missing="mask").tolist() == [-1, 0, -1]
+    assert sc.index(1, np.array([[-1, 3], [1, 2]]), missing="mask").tolist() == [-1, 2]
+    with pytest.raises(ValueError, match="missing"):
+        sc.index(1, np.array([[0, 1]]), missing="skip")
+    with pytest.raises(ValueError, match="k >= 1"):
+        sc.incidence(0, 0)
 
 
 def test_non_pure_and_simplex_tree_inputs_agree():
@@ -345,6 +350,6 @@ def test_inputs_not_mutated_and_outputs_read_only():
 
 def test_dimension_argument_checked():
     sc = SimplicialComplex(np.array([[0, 1, 2]]))
-    for bad in (-1, 3, 1.5):
+    for bad in (-1, 3, 1.5, True):
         with pytest.raises(ValueError, match="dimension k"):
             sc.simplices(bad)

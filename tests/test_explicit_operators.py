@@ -46,7 +46,7 @@ def test_single_right_triangle_exact():
 
 def test_two_triangles_curl_of_gradient_and_exact_L_E():
     V, F = P.two_triangles()
-    sc, G, M, C, JG = operators(V, F)
+    sc, G, _M, C, JG = operators(V, F)
     CG = (C @ G).toarray()
     E = sc.simplices(1).tolist()
     inner = E.index([1, 2])
@@ -90,7 +90,7 @@ def test_structural_identities_round_off(mesh):
 def test_decomposer_operators_match_and_ranks():
     V, F = P.torus(n_major=10, n_minor=6)
     dec_ = Decomposer(V, F)
-    _, G, M, C, JG = operators(V, F)
+    _, G, _M, C, JG = operators(V, F)
     assert rel(dec_.G_V, G) == 0 and rel(dec_.C, C) == 0 and rel(dec_.JG_E, JG) < 1e-15
     # report 1.3: rank G_V = |V| - 1, rank JG_E = |E| - 1, 2|F| = (|V|-1) + (|E|-1) + 2g
     nV, nE, nF = dec_.complex.counts
@@ -102,7 +102,7 @@ def test_decomposer_operators_match_and_ranks():
 
 def test_local_potential_field_is_curl_free_and_integrates_omega():
     V, F = P.torus(n_major=10, n_minor=6)
-    sc, G, M, C, JG = operators(V, F)
+    sc, G, _M, C, _JG = operators(V, F)
     f = np.random.default_rng(3).standard_normal(len(V))
     omega = sc.d(0) @ f
     u = ops.local_potential_field(sc, V, F, omega)

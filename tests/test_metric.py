@@ -294,9 +294,9 @@ def test_jittered_planar_mesh_is_not_well_centred():
 
 
 def test_circumcentric_laplacian_on_tets_differs_from_cotangent_except_regular():
-    # For tetrahedra d0^T *1 d0 (circumcentric) equals the P1 stiffness only when every face is
-    # equilateral: applied to a linear function, the DEC row sums the circumcentric vertex
-    # areas of the faces, the FEM row a third of each face area. Regular tet: equal.
+    # For tetrahedra d0^T *1 d0 (circumcentric) is not the P1 stiffness in general: applied to
+    # a linear function, the DEC row of a tet sums the circumcentric vertex areas of its faces,
+    # the FEM row a third of each face area. Equilateral faces (regular tet): equal.
     sc, V, T = make(regular_tet)
     d0 = sc.d(0)
     assert rel_diff(d0.T @ star(sc, 1, "circumcentric") @ d0, -igl.cotmatrix(V, T)) < 1e-12

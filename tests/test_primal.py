@@ -3,11 +3,11 @@ against the face-based explicit decomposition."""
 
 import numpy as np
 import pytest
+from test_explicit import _torus_fields, random_tangent_field
 
 from dec import primitives as P
 from hodge import Decomposer
 from hodge.primal import PrimalDecomposer, face_field_to_cochain
-from test_explicit import _torus_fields, random_tangent_field
 
 
 def _mnorm(dcp, w):
@@ -63,7 +63,7 @@ def test_barycentric_star_is_inconsistent_for_harmonic_parts():
     diffs = []
     for n in (16, 32):
         V, F = P.torus(n_major=2 * n, n_minor=n, staggered=True)
-        grad_f, rot_g, h1, h2 = _torus_fields(V, F, 1.0, 0.4)
+        grad_f, _rot_g, h1, h2 = _torus_fields(V, F, 1.0, 0.4)
         dcp = Decomposer(V, F)
         pd = PrimalDecomposer(dcp, star="barycentric")
         v = grad_f + 0.7 * h1 - 1.3 * h2

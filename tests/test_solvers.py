@@ -55,7 +55,7 @@ def test_singular_laplacian_constants_per_component(two_tori):
 def test_spd_factor_errors():
     with pytest.raises(ValueError, match="square"):
         spd_factor(sp.eye(3, 4).tocsr())
-    with pytest.raises(ValueError, match="scipy.sparse"):
+    with pytest.raises(ValueError, match=r"scipy\.sparse"):
         spd_factor(np.eye(3))
     with pytest.raises(ValueError, match="backend"):
         spd_factor(sp.eye(3).tocsr(), backend="magic")
@@ -75,7 +75,7 @@ def test_cg_and_lsqr_check_convergence():
     assert np.linalg.norm(A @ x - b) / np.linalg.norm(b) < 1e-11
     with pytest.raises(SolverError, match="did not converge"):
         cg(A, b, rtol=1e-14, maxiter=2)
-    x, info = lsqr(A, b)
+    x, _info = lsqr(A, b)
     assert np.linalg.norm(A @ x - b) / np.linalg.norm(b) < 1e-8
     with pytest.raises(SolverError, match="iteration limit"):
         lsqr(A, b, iter_lim=2)
