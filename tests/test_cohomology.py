@@ -4,6 +4,8 @@ import itertools
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from dec import SimplicialComplex, TopologyError
 from dec.cohomology import (
@@ -276,10 +278,11 @@ def test_tree_cotree_matches_general(meshes, reference, name):
 
 @pytest.mark.parametrize("name", ["torus", "genus2", "two_tori", "thick_shell",
                                   "solid_torus", "annulus", "klein", "non_pure"])
-def test_other_spanning_trees_span_the_same_classes(meshes, reference, name):
+@pytest.mark.parametrize("seed", [0, 1])
+def test_other_spanning_trees_span_the_same_classes(meshes, reference, name, seed):
     sc = meshes[name]
     ref = reference(name)
-    rng = np.random.default_rng(len(name))
+    rng = np.random.default_rng(seed)
     w = rng.random(sc.n_simplices(1))
     mst = cohomology_generators(sc, tree=w)
     check_basis(sc, mst, ref.b1)
@@ -390,3 +393,21 @@ def test_larger_torus_is_exact_and_fast_enough():
         res = cohomology_generators(sc, method=method)
         check_basis(sc, res, 2)
         assert res.residual == 0.0
+
+
+@settings(max_examples=12, deadline=None)
+@given(n=st.integers(3, 7), m=st.integers(3, 7), layers=st.integers(0, 2),
+       seed=st.integers(0, 2**31 - 1))
+def test_random_grids_and_trees(n, m, layers, seed):
+    """Tori (layers = 0) and thick shells T^2 x I (layers >= 1 hex layers): b1 = 2 for every
+    size and random spanning tree, both methods, same classes."""
+    if layers == 0:
+        sc = SimplicialComplex(torus_grid(n, m))
+    else:
+        sc = SimplicialComplex(kuhn_tets((n, m, layers + 1), (True, True, False)))
+    w = np.random.default_rng(seed).random(sc.n_simplices(1))
+    a = cohomology_generators(sc, tree=w)
+    b = cohomology_generators(sc, method="general")
+    check_basis(sc, a, 2)
+    check_basis(sc, b, 2)
+    same_classes(sc, a, b)

@@ -1,0 +1,144 @@
+"""Benchmark of the explicit Helmholtz-Hodge decomposition (report Section 1).
+
+For closed tori (and genus-3 surfaces) of about 1e4, 1e5, 1e6 (and 4e6 with ``--max 4e6``)
+faces: operator build, the two factorisations, the harmonic basis (2g solves), the first
+decomposition, each further field, peak memory, and in the same process a plain baseline:
+``scipy.sparse.linalg.spsolve`` on the two pinned Poisson systems for one field, no factor
+reuse, SciPy defaults. Each size runs in its own subprocess (peak RSS is its own).
+
+Usage: ``python benchmarks/bench_explicit.py [--max 1e6] [--baseline-max 1e6] [--json]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import resource
+import subprocess
+import sys
+import time
+
+
+def _mesh(kind: str, faces: int):
+    from dec import primitives as P
+
+    if kind == "torus":
+        n_minor = max(4, int(round(math.sqrt(faces / 4))))
+        return P.torus(n_major=2 * n_minor, n_minor=n_minor)
+    # genus_surface(3, resolution=r) has about 136 r^2 faces
+    r = max(1, int(round(math.sqrt(faces / 136))))
+    return P.genus_surface(3, resolution=r, smooth=10)
+
+
+def run_case(kind: str, size: int, baseline: bool) -> dict:
+    import numpy as np
+    import scipy.sparse.linalg as spla
+
+    from hodge import Decomposer
+    from hodge import operators as ops
+
+    V, F = _mesh(kind, size)
+    rng = np.random.default_rng(0)
+    n = ops.face_normals(V, F)
+
+    def field():
+        v = rng.standard_normal((len(F), 3))
+        return v - np.einsum("ij,ij->i", v, n)[:, None] * n
+
+    row = {"kind": kind, "faces": len(F)}
+    t = time.perf_counter()
+    dcp = Decomposer(V, F)
+    dcp.L_E  # noqa: B018 - builds every operator
+    row["operators_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    dcp._solver_V  # noqa: B018
+    dcp._solver_E  # noqa: B018
+    row["factor_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    topo = dcp.topology
+    row["topology_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    H = dcp.harmonic_basis()
+    row["harmonic_basis_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    res = dcp.decompose(field())
+    row["first_field_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    for _ in range(3):
+        dcp.decompose(field())
+    row["further_field_s"] = (time.perf_counter() - t) / 3
+    row["total_s"] = sum(row[k] for k in ("operators_s", "factor_s", "topology_s",
+                                          "harmonic_basis_s", "first_field_s"))
+    row["genus"] = topo["genus"]
+    row["harmonic_dim"] = int(len(H))
+    row["orthogonality"] = res.report["orthogonality_residual"]
+    row["reconstruction"] = res.report["reconstruction_residual"]
+    row["backend"] = res.report["backend"]
+    row["peak_MB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    if baseline:
+        x = field().reshape(-1)
+        t = time.perf_counter()
+        for A, b in ((dcp.L_V, dcp.D @ x), (dcp.L_E, dcp.C @ x)):
+            A = A.tolil()
+            A[0, :] = 0
+            A[:, 0] = 0
+            A[0, 0] = 1.0
+            b = b - b.mean()
+            b[0] = 0.0
+            spla.spsolve(A.tocsc(), b)
+        row["baseline_spsolve_s"] = time.perf_counter() - t
+        row["ratio_further_to_baseline"] = row["further_field_s"] / row["baseline_spsolve_s"]
+    return row
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--max", type=float, default=1e6)
+    ap.add_argument("--baseline-max", type=float, default=1e6)
+    ap.add_argument("--kinds", default="torus,genus3")
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--case", nargs=3, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.case:
+        kind, size, base = args.case
+        print(json.dumps(run_case(kind, int(float(size)), base == "1")))
+        return
+    sizes = [s for s in (1e4, 1e5, 1e6, 4e6) if s <= args.max]
+    rows = []
+    for kind in args.kinds.split(","):
+        for s in sizes:
+            base = "1" if s <= args.baseline_max else "0"
+            out = subprocess.run([sys.executable, __file__, "--case", kind, str(int(s)), base],
+                                 capture_output=True, text=True)
+            if out.returncode != 0:
+                print(f"{kind} {int(s)}: failed: {out.stderr.strip().splitlines()[-1:]}")
+                continue
+            rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
+    if args.json:
+        print(json.dumps(rows))
+        return
+    print(f"{'mesh':6} {'faces':>8} {'ops':>6} {'factor':>6} {'topo':>6} {'harm':>6} "
+          f"{'1st':>6} {'next':>6} {'total':>6} {'spsolve':>8} {'ratio':>6} {'MB':>6} "
+          f"{'2g':>3} {'ortho':>8} {'recon':>8}")
+    for r in rows:
+        base = r.get("baseline_spsolve_s")
+        base_s = f"{base:8.2f}" if base else "       -"
+        ratio_s = f"{r['ratio_further_to_baseline']:6.3f}" if base else "     -"
+        print(f"{r['kind']:6} {r['faces']:8d} {r['operators_s']:6.2f} {r['factor_s']:6.2f} "
+              f"{r['topology_s']:6.2f} {r['harmonic_basis_s']:6.2f} {r['first_field_s']:6.2f} "
+              f"{r['further_field_s']:6.2f} {r['total_s']:6.2f} "
+              f"{base_s} {ratio_s} "
+              f"{r['peak_MB']:6.0f} {r['harmonic_dim']:3d} {r['orthogonality']:8.1e} "
+              f"{r['reconstruction']:8.1e}")
+    print(f"backend: {rows[0]['backend'] if rows else '-'}")
+    for kind in args.kinds.split(","):
+        rs = [r for r in rows if r["kind"] == kind]
+        if len(rs) >= 2:
+            a, b = rs[-2], rs[-1]
+            k = math.log(b["total_s"] / a["total_s"]) / math.log(b["faces"] / a["faces"])
+            print(f"{kind}: total time grows as n^{k:.2f} between {a['faces']} and {b['faces']}")
+
+
+if __name__ == "__main__":
+    main()
