@@ -8,8 +8,10 @@ basis in a :class:`CohomologyGenerators` object together with integer 1-cycles
 
 Construction common to both methods
 -----------------------------------
-Let :math:`T` be a spanning forest of the vertex-edge graph (breadth first from one root per
-connected component, or a minimum spanning forest for given edge weights). Every edge
+Let :math:`T` be a spanning forest of the vertex-edge graph: breadth first from one root per
+connected component (one :func:`scipy.sparse.csgraph.breadth_first_order` from a virtual vertex
+joined to every component's root, so no loop over components), or a minimum spanning forest
+of given edge weights (:func:`scipy.sparse.csgraph.minimum_spanning_tree`). Every edge
 :math:`e = [a, b]` (:math:`a < b`) not in :math:`T` closes the fundamental cycle
 
 .. math:: z_e = [a, b] + \gamma_T(b \to a), \qquad \partial z_e = (b - a) + (a - b) = 0,
@@ -66,9 +68,10 @@ death, :math:`|L| = b_1(\mathbb{Z}/p)`).
 *The square matrix* :math:`d_1[K, P]` *is invertible.* By the persistence pairing, the boundary
 columns :math:`\partial_2[:, K]` are a basis of :math:`\operatorname{im} \partial_2` over
 :math:`\mathbb{Z}/p` (each positive triangle's boundary is a combination of earlier columns),
-and the reduced matrix :math:`R[:, K] = \partial_2[:, K]\, M` (``M`` invertible) has distinct
-lowest entries ("pivots") exactly in the rows :math:`P`, all below the tree rows; so
-:math:`R[P, K]` is triangular with non-zero diagonal up to a permutation, and
+and the reduced matrix :math:`R[:, K] = \partial_2[:, K]\, M` (``M`` invertible: both are
+bases of the same space) has in column :math:`t` its lowest non-zero entry (in filtration
+order) at the edge paired with :math:`t`; these "pivots" are distinct and are exactly the rows
+:math:`P`, so :math:`R[P, K]` is triangular with non-zero diagonal up to a permutation, and
 :math:`\partial_2[P, K] = R[P, K] M^{-1}` is invertible mod :math:`p`; its integer determinant
 is non-zero mod :math:`p`, hence non-zero over :math:`\mathbb{R}`. For a generator :math:`l`
 the closedness rows :math:`K` give the square system

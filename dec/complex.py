@@ -550,7 +550,9 @@ class SimplicialComplex:
                 f"{int((self.coface_count(self._dim - 1) == 1).sum())} boundary "
                 f"{self._dim - 1}-simplices); a closed {self._dim}-manifold is needed")
         if orientable:
-            self.orient()
+            signs, why = self._orientation_signs()
+            if signs is None:
+                raise TopologyError(why)
 
     def _orientation_signs(self) -> tuple[np.ndarray | None, str | None]:
         """Consistent signs (relative to sorted order) per top simplex, or the reason none exist."""
