@@ -447,7 +447,12 @@ class SimplicialComplex:
         return bool(self.is_pure and (self.coface_count(self._dim - 1) == 2).all())
 
     def _manifold_problem(self) -> str | None:
-        """Why the complex is not a combinatorial manifold (with boundary), or None."""
+        """Why the complex is not a combinatorial manifold (with boundary), or None (cached)."""
+        if "_manifold_problem_value" not in self.__dict__:
+            self.__dict__["_manifold_problem_value"] = self._find_manifold_problem()
+        return self.__dict__["_manifold_problem_value"]
+
+    def _find_manifold_problem(self) -> str | None:
         n = self._dim
         if n == 0:
             return None
@@ -555,7 +560,13 @@ class SimplicialComplex:
                 raise TopologyError(why)
 
     def _orientation_signs(self) -> tuple[np.ndarray | None, str | None]:
-        """Consistent signs (relative to sorted order) per top simplex, or the reason none exist."""
+        """Consistent signs (relative to sorted order) per top simplex, or the reason none exist
+        (cached)."""
+        if "_orientation_value" not in self.__dict__:
+            self.__dict__["_orientation_value"] = self._find_orientation_signs()
+        return self.__dict__["_orientation_value"]
+
+    def _find_orientation_signs(self) -> tuple[np.ndarray | None, str | None]:
         n = self._dim
         m = self.n_simplices(n)
         if n == 0:

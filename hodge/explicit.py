@@ -85,9 +85,8 @@ class Decomposer:
         if F.max() >= len(self.V):
             raise ValueError(f"F refers to vertex {int(F.max())} but V has {len(self.V)} rows")
         sc = SimplicialComplex(F, points=self.V)
-        problem = sc._manifold_problem()
-        if problem is not None:
-            raise TopologyError(f"not a manifold surface: {problem}")
+        if not sc.is_manifold:
+            raise TopologyError(f"not a manifold surface: {sc._manifold_problem()}")
         if not sc.is_closed:
             nb = sc.n_boundary_components()
             raise TopologyError(f"mesh has {nb} boundary loop(s); the explicit decomposition "
@@ -168,17 +167,21 @@ class Decomposer:
     # ---------------------------------------------------------------- topology
     @cached_property
     def topology(self) -> dict:
-        """Betti numbers (gudhi, Z/2 and Z/3), genus per component, expected 2g."""
+        """Betti numbers (gudhi, Z/2), genus per component (from chi), expected 2g.
+
+        ``component_genera`` cross-checks gudhi's ``b1`` with the Euler characteristic of each
+        component; on a closed orientable surface homology has no torsion, so one field
+        suffices.
+        """
         t = time.perf_counter()
         b2 = self.complex.betti_numbers(2)
-        b3 = self.complex.betti_numbers(3)
         genera = self.complex.component_genera()
-        out = {"betti": b2, "betti_z3": b3, "genus": int(genera.sum()),
+        out = {"betti": b2, "genus": int(genera.sum()),
                "component_genera": genera.tolist(), "components": len(genera),
                "expected_harmonic_dim": int(2 * genera.sum())}
-        if b2 != b3 or b2[1] != out["expected_harmonic_dim"]:
-            raise TopologyError(f"Betti numbers {b2} (Z/2) and {b3} (Z/3) do not fit a closed "
-                                f"orientable surface of genus {out['genus']}")
+        if b2[1] != out["expected_harmonic_dim"]:
+            raise TopologyError(f"Betti numbers {b2} do not fit a closed orientable surface "
+                                f"of genus {out['genus']}")
         self.timings["topology"] = time.perf_counter() - t
         return out
 
@@ -189,7 +192,10 @@ class Decomposer:
 
         expected = self.topology["expected_harmonic_dim"]
         t = time.perf_counter()
-        W = cohomology_basis(self.complex, tree=self.tree)
+        # b1 was checked against gudhi in `topology`; the generators certify themselves
+        # (pairing with their cycles is the identity), so skip the second gudhi run
+        W = cohomology_basis(self.complex, method="tree-cotree", tree=self.tree,
+                             check_betti=False)
         if W.shape[1] != expected:
             raise TopologyError(f"found {W.shape[1]} cohomology generators, expected 2g = "
                                 f"{expected}")

@@ -64,11 +64,11 @@ def gradient(V: np.ndarray, F: np.ndarray, n_vertices: int) -> sp.csr_matrix:
     """
     g = barycentric_gradients(V, F)                       # (m, 3 corners, 3 comps)
     m = len(F)
-    rows = (3 * np.arange(m)[:, None, None] + np.arange(3)[None, None, :]).repeat(3, axis=1)
-    cols = np.broadcast_to(F[:, :, None], (m, 3, 3))
-    G = sp.csr_matrix((g.ravel(), (rows.ravel(), cols.ravel())), shape=(3 * m, n_vertices))
-    G.sum_duplicates()
-    return G
+    # row 3t + c holds the three corners of face t: build CSR directly (no duplicates)
+    data = np.ascontiguousarray(g.transpose(0, 2, 1)).reshape(-1)       # [t, c, i]
+    indices = np.broadcast_to(F[:, None, :], (m, 3, 3)).reshape(-1)
+    indptr = np.arange(0, 9 * m + 1, 3)
+    return sp.csr_matrix((data, indices, indptr), shape=(3 * m, n_vertices))
 
 
 def face_mass(V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:

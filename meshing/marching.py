@@ -1,0 +1,434 @@
+r"""Marching tetrahedra with the interpolation matrices of the report (Section 2.3).
+
+:func:`marching_tets` extracts the level set :math:`\{\phi = \ell\}` of the piecewise-linear
+interpolant of vertex values :math:`\phi` on a tetrahedral mesh ``(V, T)`` and returns a
+:class:`LevelSetMesh` holding the triangle mesh :math:`\mathcal{M}^0 = (V^0, F^0)` together with
+
+* :math:`B_\mathcal{V}` (report 2.3.1), ``(n0, n)``: the barycentric weights of each level-set
+  vertex on its crossing ambient edge, so that ``B_V @ f`` is the linear interpolant of any
+  vertex function ``f`` at the level-set vertices (``B_V @ V == V0``, ``B_V @ phi == level``);
+* :math:`B_\mathcal{F}` (report 2.3.2), ``(e0, 4|T|)``: interpolation of a corner-based
+  potential :math:`g^\mathcal{C}` (corner ``c = 4 t + i`` is local vertex ``i`` of tet ``T[t]``)
+  to the midpoint of every level-set edge.
+
+Conventions (all vectorised, no Python loop over tetrahedra):
+
+* **Sign rule.** A vertex is *positive* when ``values >= level``, negative when
+  ``values < level``. An ambient edge *crosses* when one endpoint is negative and the other
+  positive; it carries exactly one level-set vertex (shared by every tet around the edge). This
+  is the level set of ``level - eps`` for an infinitesimal ``eps > 0``, so the combinatorics is
+  always that of a generic level (a closed 2-manifold inside a closed tet manifold), but a
+  vertex whose value equals ``level`` exactly puts level-set vertices *on* that ambient vertex
+  (``vertex_t`` is 0 or 1) and gives zero-area triangles. :func:`marching_tets` does not snap
+  values: it reports the count in :attr:`LevelSetMesh.n_degenerate` and the smallest triangle
+  area relative to the mean in :attr:`LevelSetMesh.min_area_ratio`; the caller (the band
+  builder) is expected to snap such values away from the level beforehand. No NaN is ever
+  produced.
+* **Vertex order.** Level-set vertices are ordered by their crossing ambient edge ``(a, b)``,
+  ``a < b``, lexicographically; ``vertex_t`` is the parameter from ``a`` to ``b``.
+* **Triangles.** A tet with one or three positive vertices gives one triangle; a tet with two
+  gives a planar convex quadrilateral split into two triangles along its **shorter diagonal**
+  (ties: the diagonal joining the crossings of edges ``(p1, q1)`` and ``(p2, q2)``, with
+  ``p1 < p2`` the local indices of the positive vertices and ``q1 < q2`` of the negative ones).
+  Triangles are listed tet by tet in the row order of ``T`` (``face_tet`` non-decreasing).
+* **Orientation.** The normal ``(b - a) x (c - a)`` of every triangle points towards increasing
+  values (outwards for a signed distance function), whatever the orientation of the tets: the
+  triangle is flipped in tets of negative signed volume (in a flat tet it keeps the orientation
+  of a positive one).
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, fields
+
+import numpy as np
+import scipy.sparse as sp
+
+from dec._validate import as_index_array, as_points
+
+__all__ = ["LevelSetMesh", "marching_tets"]
+
+# local edges of a tet, in the order used by every table below
+_LOCAL_EDGES = np.array(list(itertools.combinations(range(4), 2)), dtype=np.int64)
+_EDGE_INDEX = {tuple(e): i for i, e in enumerate(_LOCAL_EDGES.tolist())}
+_CORNER_WEIGHTS = np.array([1, 2, 4, 8], dtype=np.uint8)
+
+
+def _local_edge(i: int, j: int) -> int:
+    return _EDGE_INDEX[(min(i, j), max(i, j))]
+
+
+def _build_tables():
+    """Case tables for the 16 sign patterns (bit ``i`` set: local vertex ``i`` positive).
+
+    ``tri[c]``: the 3 local edges of the single triangle (codes with 1 or 3 positives);
+    ``quad[c]``: the 4 local edges of the quadrilateral in cyclic order (codes with 2
+    positives), starting at ``(p1, q1)`` so that ``quad[c][0]``-``quad[c][2]`` is the
+    ``(p1, q1)``-``(p2, q2)`` diagonal. Both are oriented for a tet of positive volume: normal
+    towards the positive vertices. The orientation is checked numerically on the reference tet
+    with values +1 / -1 (crossings at edge midpoints); it does not depend on the values, since
+    the level-set polygon stays non-degenerate while its vertices move inside their edges.
+    """
+    X = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1]])
+    tri = np.full((16, 3), -1, dtype=np.int64)
+    quad = np.full((16, 4), -1, dtype=np.int64)
+    npos = np.zeros(16, dtype=np.int64)
+    for c in range(16):
+        P = [i for i in range(4) if c >> i & 1]
+        N = [i for i in range(4) if not c >> i & 1]
+        npos[c] = len(P)
+        if len(P) in (0, 4):
+            continue
+        f = np.where([c >> i & 1 for i in range(4)], 1.0, -1.0)
+        grad = np.linalg.solve(X[1:] - X[0], f[1:] - f[0])
+        if len(P) == 2:
+            (p1, p2), (q1, q2) = P, N
+            cyc = [_local_edge(p1, q1), _local_edge(p1, q2), _local_edge(p2, q2),
+                   _local_edge(p2, q1)]
+        else:
+            apex, rest = (P[0], N) if len(P) == 1 else (N[0], P)
+            cyc = [_local_edge(apex, r) for r in rest]
+        pts = X[_LOCAL_EDGES[cyc]].mean(axis=1)
+        normal = np.cross(pts[1] - pts[0], pts[2] - pts[0])
+        if normal @ grad < 0:
+            cyc = [cyc[0], *cyc[:0:-1]]            # reverse, keeping the first vertex
+        if len(P) == 2:
+            quad[c] = cyc
+        else:
+            tri[c] = cyc
+    return tri, quad, npos
+
+
+_TRI, _QUAD, _NPOS = _build_tables()
+
+
+@dataclass(frozen=True, eq=False)
+class LevelSetMesh:
+    r"""The level set of a P1 function on a tet mesh, with its interpolation operators.
+
+    Produced by :func:`marching_tets`; all arrays are read-only. ``n`` is the number of
+    ambient vertices (rows of ``V``), ``k`` the number of tets.
+
+    Attributes
+    ----------
+    V0 : (n0, 3) float64
+        Level-set vertices, one per crossing ambient edge.
+    F0 : (m0, 3) int64
+        Triangles, normals ``(b - a) x (c - a)`` pointing towards increasing values.
+    B_V : scipy.sparse.csr_matrix, (n0, n)
+        :math:`B_\mathcal{V}`: row ``i`` holds ``1 - t`` at ``a`` and ``t`` at ``b`` for the
+        crossing edge ``(a, b) = vertex_edge[i]``, ``t = vertex_t[i]`` (two stored entries per
+        row; one is an explicit 0.0 when the crossing is at an ambient vertex).
+    vertex_edge : (n0, 2) int64
+        Ambient vertex labels ``a < b`` of each crossing edge.
+    vertex_t : (n0,) float64
+        Position in ``[0, 1]`` of the crossing from ``a`` to ``b``.
+    face_tet : (m0,) int64
+        Row of ``T`` whose tet contains each triangle.
+    edges0 : (e0, 2) int64
+        Edges of :math:`\mathcal{M}^0` in the order of
+        ``SimplicialComplex(F0).simplices(1)`` (sorted rows, lexicographic).
+    edge_kind : (e0,) int64
+        3 when the edge lies in an ambient triangle (its two crossing edges share a vertex),
+        4 when it lies inside a tet (the diagonal of a quadrilateral).
+    edge_triangle : (e0, 3) int64
+        Sorted ambient labels of the triangle containing a kind-3 edge, -1 for kind 4.
+    edge_tet : (e0,) int64
+        The tet containing a kind-4 edge, -1 for kind 3.
+    B_F : scipy.sparse.csr_matrix, (e0, 4 k)
+        :math:`B_\mathcal{F}`: interpolation of a corner potential (corner ``4 t + i`` is
+        ``T[t, i]`` in tet ``t``) to the edge midpoints. Kind 4: the barycentric coordinates of
+        the midpoint in its tet, on the tet's 4 corners. Kind 3: the barycentric coordinates of
+        the midpoint in its ambient triangle, divided by the number of tets sharing that
+        triangle, on the triangle's 3 corners in each of them (6 corners inside, 3 on the
+        boundary of the tet mesh). Rows sum to 1.
+    n_degenerate : int
+        Number of ambient vertices (referenced by ``T``) whose value equals ``level`` exactly.
+    min_area_ratio : float
+        Smallest triangle area divided by the mean area (0.0 if every area is 0).
+    level : float
+        The level that was extracted.
+    """
+
+    V0: np.ndarray
+    F0: np.ndarray
+    B_V: sp.csr_matrix
+    vertex_edge: np.ndarray
+    vertex_t: np.ndarray
+    face_tet: np.ndarray
+    edges0: np.ndarray
+    edge_kind: np.ndarray
+    edge_triangle: np.ndarray
+    edge_tet: np.ndarray
+    B_F: sp.csr_matrix
+    n_degenerate: int
+    min_area_ratio: float
+    level: float
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            val = getattr(self, f.name)
+            if isinstance(val, np.ndarray):
+                val.setflags(write=False)
+            elif sp.issparse(val):
+                for arr in (val.data, val.indices, val.indptr):
+                    arr.setflags(write=False)
+
+    @property
+    def n_vertices(self) -> int:
+        """Number of level-set vertices ``n0``."""
+        return len(self.V0)
+
+    @property
+    def n_faces(self) -> int:
+        """Number of level-set triangles ``m0``."""
+        return len(self.F0)
+
+    def complex(self):
+        """The level set as a :class:`dec.SimplicialComplex` (``points=V0``)."""
+        from dec.complex import SimplicialComplex
+
+        return SimplicialComplex(self.F0, points=self.V0)
+
+    def __repr__(self) -> str:
+        return (f"LevelSetMesh(level={self.level}, vertices={len(self.V0)}, "
+                f"faces={len(self.F0)}, edges={len(self.edges0)}, "
+                f"n_degenerate={self.n_degenerate}, min_area_ratio={self.min_area_ratio:.3g})")
+
+
+# --------------------------------------------------------------------------- validation
+
+
+def _check_inputs(V, T, values, level):
+    Vc = as_points(V, "V", dim=3)
+    n = len(Vc)
+    if n == 0:
+        raise ValueError("V is empty; a tet mesh needs vertices")
+    Tc = as_index_array(T, "T", width=4)
+    if len(Tc) == 0:
+        raise ValueError("T is empty (shape (0, 4)); give at least one tetrahedron")
+    big = Tc >= n
+    if big.any():
+        row = int(np.nonzero(big.any(axis=1))[0][0])
+        raise ValueError(f"T row {row} {Tc[row].tolist()} has a vertex index >= {n} "
+                         f"(V has {n} rows); indices must be in [0, {n})")
+    srt = np.sort(Tc, axis=1)
+    rep = (srt[:, 1:] == srt[:, :-1]).any(axis=1)
+    if rep.any():
+        row = int(np.nonzero(rep)[0][0])
+        raise ValueError(f"T row {row} repeats a vertex: {Tc[row].tolist()}; "
+                         "a tetrahedron needs 4 distinct vertices")
+    arr = np.asarray(values)
+    if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.floating)
+                                 or np.issubdtype(arr.dtype, np.integer)):
+        raise ValueError(f"values must be a real array, got dtype {arr.dtype}")
+    if arr.shape != (n,):
+        raise ValueError(f"values must have shape ({n},) (one per row of V), got {arr.shape}")
+    vals = np.array(arr, dtype=np.float64, copy=True)
+    bad = ~np.isfinite(vals)
+    if bad.any():
+        i = int(np.nonzero(bad)[0][0])
+        raise ValueError(f"values has {int(bad.sum())} NaN/inf entr"
+                         f"{'y' if bad.sum() == 1 else 'ies'}; first at vertex {i} "
+                         f"(value {vals[i]}); values must be finite")
+    if isinstance(level, (bool, np.bool_)):
+        raise ValueError(f"level must be a real number, got bool {level!r}")
+    try:
+        lev = float(level)
+    except (TypeError, ValueError):
+        raise ValueError(f"level must be a real number, got {level!r}") from None
+    if not np.isfinite(lev):
+        raise ValueError(f"level must be finite, got {level!r}")
+    return Vc, Tc, vals, lev
+
+
+# --------------------------------------------------------------------------- main
+
+
+def marching_tets(V, T, values, level=0.0) -> LevelSetMesh:
+    r"""Level set ``{values = level}`` of the P1 interpolant on a tet mesh (marching tets).
+
+    Parameters
+    ----------
+    V : (n, 3) float array
+        Ambient vertex coordinates.
+    T : (k, 4) int array
+        Tetrahedra (any orientation; each row 4 distinct indices in ``[0, n)``).
+    values : (n,) float array
+        The function :math:`\phi` at the vertices.
+    level : float, default 0.0
+        The level :math:`\ell`.
+
+    Returns
+    -------
+    LevelSetMesh
+        ``V0, F0, B_V, vertex_edge, vertex_t, face_tet, edges0, edge_kind, edge_triangle,
+        edge_tet, B_F, n_degenerate, min_area_ratio, level``; see the module docstring for the
+        sign rule (``values >= level`` is positive), the quad split (shorter diagonal) and the
+        orientation (normals towards increasing values).
+
+    Raises
+    ------
+    ValueError
+        Wrong shapes or dtypes, NaN/inf in ``V`` or ``values`` (naming the first bad vertex),
+        indices of ``T`` out of range or repeated in a row, a non-finite ``level``, or a level
+        that no edge crosses.
+
+    Examples
+    --------
+    >>> from dec.primitives import kuhn_grid
+    >>> V, T = kuhn_grid((8, 8, 8), (-1, -1, -1), (1, 1, 1))
+    >>> ls = marching_tets(V, T, np.linalg.norm(V, axis=1) - 0.61)
+    >>> ls.complex().betti_numbers()
+    [1, 0, 1]
+    >>> bool(np.allclose(ls.B_V @ V, ls.V0))
+    True
+    """
+    Vc, Tc, vals, lev = _check_inputs(V, T, values, level)
+    n, k = len(Vc), len(Tc)
+
+    pos = vals >= lev
+    code = (pos[Tc] * _CORNER_WEIGHTS).sum(axis=1, dtype=np.int64)
+    active = np.nonzero((code != 0) & (code != 15))[0]
+    if active.size == 0:
+        used = vals[np.unique(Tc)]
+        raise ValueError(f"the level set {lev} does not cross the mesh: values range "
+                         f"[{used.min()}, {used.max()}]")
+    Ta, ca = Tc[active], code[active]
+
+    # ---- one level-set vertex per crossing ambient edge
+    ea, eb = Ta[:, _LOCAL_EDGES[:, 0]], Ta[:, _LOCAL_EDGES[:, 1]]
+    cross = pos[ea] != pos[eb]
+    lo, hi = np.minimum(ea, eb)[cross], np.maximum(ea, eb)[cross]
+    ukeys, inv = np.unique(lo * n + hi, return_inverse=True)
+    eid = np.full(ea.shape, -1, dtype=np.int64)
+    eid[cross] = inv.reshape(-1)
+    a, b = ukeys // n, ukeys % n
+    vertex_edge = np.stack([a, b], axis=1)
+    t = _crossing_parameter(vals[a], vals[b], lev, vals)
+    V0 = (1.0 - t)[:, None] * Vc[a] + t[:, None] * Vc[b]
+    n0 = len(a)
+    B_V = sp.csr_matrix((np.stack([1.0 - t, t], axis=1).ravel(),
+                         vertex_edge.ravel(), np.arange(0, 2 * n0 + 1, 2)), shape=(n0, n))
+
+    # ---- triangles, tet by tet
+    F0, face_tet = _triangles(Vc, Ta, ca, active, eid, V0)
+
+    # ---- edges of M0, their kind and their ambient simplex
+    edges0, side_edge = _unique_edges(F0, n0)
+    e0 = len(edges0)
+    Lu, Lw = vertex_edge[edges0[:, 0]], vertex_edge[edges0[:, 1]]
+    shared = ((Lu[:, :1] == Lw) | (Lu[:, 1:] == Lw)).any(axis=1)
+    edge_kind = np.where(shared, 3, 4).astype(np.int64)
+    edge_triangle = np.full((e0, 3), -1, dtype=np.int64)
+    if shared.any():
+        four = np.sort(np.concatenate([Lu[shared], Lw[shared]], axis=1), axis=1)
+        keep = np.concatenate([np.ones((len(four), 1), dtype=bool),
+                               four[:, 1:] != four[:, :-1]], axis=1)
+        edge_triangle[shared] = four[keep].reshape(-1, 3)
+
+    # (edge, tet) incidences: every tet containing the edge's ambient simplex has the edge as a
+    # side (kind 3) or diagonal (kind 4) of its level-set polygon
+    pair = np.unique(side_edge * k + np.tile(face_tet, 3))
+    pe, pt = pair // k, pair % k
+    count = np.bincount(pe, minlength=e0)
+    edge_tet = np.full(e0, -1, dtype=np.int64)
+    k4 = edge_kind[pe] == 4
+    edge_tet[pe[k4]] = pt[k4]
+
+    B_F = _corner_interpolator(Tc, vertex_edge, t, edges0, pe, pt, count, e0, k)
+
+    areas = 0.5 * np.linalg.norm(np.cross(V0[F0[:, 1]] - V0[F0[:, 0]],
+                                          V0[F0[:, 2]] - V0[F0[:, 0]]), axis=1)
+    mean = float(areas.mean())
+    ratio = float(areas.min() / mean) if mean > 0 else 0.0
+    used = np.zeros(n, dtype=bool)
+    used[Tc.ravel()] = True
+    n_deg = int(np.count_nonzero(used & (vals == lev)))
+
+    return LevelSetMesh(V0=V0, F0=F0, B_V=B_V, vertex_edge=vertex_edge, vertex_t=t,
+                        face_tet=face_tet, edges0=edges0, edge_kind=edge_kind,
+                        edge_triangle=edge_triangle, edge_tet=edge_tet, B_F=B_F,
+                        n_degenerate=n_deg, min_area_ratio=ratio, level=lev)
+
+
+def _crossing_parameter(fa, fb, lev, vals):
+    r"""``t = (level - f_a) / (f_b - f_a)`` in ``[0, 1]``, never NaN.
+
+    The endpoints are on opposite sides (one ``< level``, the other ``>= level``), so
+    ``f_b != f_a``. Values near the float64 limit are scaled first so that the differences
+    cannot overflow.
+    """
+    scale = max(float(np.abs(vals).max()), abs(lev))
+    if scale > 1e300:
+        fa, fb, lev = fa / scale, fb / scale, lev / scale
+    t = (lev - fa) / (fb - fa)
+    return np.clip(t, 0.0, 1.0)
+
+
+def _triangles(Vc, Ta, ca, active, eid, V0):
+    """Triangles of the active tets (rows ``active`` of T, codes ``ca``), in tet order."""
+    npos = _NPOS[ca]
+    is_quad = npos == 2
+    ntri = np.where(is_quad, 2, 1)
+    first = np.concatenate([[0], np.cumsum(ntri)[:-1]])
+    m0 = int(ntri.sum())
+    F0 = np.empty((m0, 3), dtype=np.int64)
+    face_tet = np.repeat(active, ntri)
+
+    single = np.nonzero(~is_quad)[0]
+    F0[first[single]] = np.take_along_axis(eid[single], _TRI[ca[single]], axis=1)
+
+    quad = np.nonzero(is_quad)[0]
+    if quad.size:
+        q = np.take_along_axis(eid[quad], _QUAD[ca[quad]], axis=1)
+        dA = ((V0[q[:, 0]] - V0[q[:, 2]]) ** 2).sum(axis=1)
+        dB = ((V0[q[:, 1]] - V0[q[:, 3]]) ** 2).sum(axis=1)
+        q = np.where((dA <= dB)[:, None], q, np.roll(q, -1, axis=1))
+        F0[first[quad]] = q[:, [0, 1, 2]]
+        F0[first[quad] + 1] = q[:, [0, 2, 3]]
+
+    # flip the triangles of negatively oriented tets (tables are for positive volume)
+    X = Vc[Ta]
+    vol = np.einsum("ij,ij->i", np.cross(X[:, 1] - X[:, 0], X[:, 2] - X[:, 0]),
+                    X[:, 3] - X[:, 0])
+    flip = np.repeat(vol < 0, ntri)
+    F0[flip, 1], F0[flip, 2] = F0[flip, 2].copy(), F0[flip, 1].copy()
+    return F0, face_tet
+
+
+def _unique_edges(F0, n0):
+    """Sorted unique edges of F0 (lexicographic) and the edge id of each (side, triangle).
+
+    ``side_edge`` has length ``3 m0``: sides (0,1), then (1,2), then (2,0) of all triangles.
+    """
+    E = np.concatenate([F0[:, [0, 1]], F0[:, [1, 2]], F0[:, [2, 0]]])
+    E.sort(axis=1)
+    ukeys, inv = np.unique(E[:, 0] * n0 + E[:, 1], return_inverse=True)
+    edges0 = np.stack([ukeys // n0, ukeys % n0], axis=1)
+    return edges0, inv.reshape(-1)
+
+
+def _corner_interpolator(Tc, vertex_edge, t, edges0, pe, pt, count, e0, k):
+    """B_F from the (edge, tet) incidences ``(pe, pt)``.
+
+    The midpoint of edge ``(u, w)`` is ``((1-t_u) V[a_u] + t_u V[b_u] + (1-t_w) V[a_w] +
+    t_w V[b_w]) / 2``: these four weights are its barycentric coordinates in the ambient
+    triangle (kind 3, one label shared and summed) or tet (kind 4). Each incident tet gets them
+    on its own corners, divided by the number of incident tets.
+    """
+    u, w = edges0[pe, 0], edges0[pe, 1]
+    labels = np.stack([vertex_edge[u, 0], vertex_edge[u, 1],
+                       vertex_edge[w, 0], vertex_edge[w, 1]], axis=1)
+    weights = 0.5 * np.stack([1.0 - t[u], t[u], 1.0 - t[w], t[w]], axis=1)
+    weights /= count[pe][:, None]
+    match = Tc[pt][:, None, :] == labels[:, :, None]         # (p, 4 labels, 4 corners)
+    if not match.any(axis=2).all():  # pragma: no cover - incidences come from the tets
+        raise RuntimeError("internal error: a crossing edge is not in its tet")
+    corner = 4 * pt[:, None] + match.argmax(axis=2)
+    B = sp.coo_matrix((weights.ravel(), (np.repeat(pe, 4), corner.ravel())),
+                      shape=(e0, 4 * k)).tocsr()
+    B.sum_duplicates()
+    B.sort_indices()
+    return B
