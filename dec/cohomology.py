@@ -474,7 +474,13 @@ def _tree_cotree(sc: SimplicialComplex, forest: _Forest, check_betti: bool, prim
             f"expected 2c - chi = {b1_count} and c = {forest.ncomp}")
     betti = {}
     if check_betti:
-        betti = _betti_check(sc, forest, len(gens), prime)
+        # a closed orientable surface has torsion-free homology, so b1 over Z/2 is the real
+        # b1: reuse the complex's cached gudhi Betti numbers instead of a filtered re-run
+        b1_z2 = sc.betti_numbers(2)[1]
+        if b1_z2 != len(gens):
+            raise TopologyError(f"gudhi gives b1 = {b1_z2} (Z/2) but tree-cotree found "
+                                f"{len(gens)} generators")
+        betti = {2: b1_z2}
     d1 = sc.d(1)
     rows = d1[tt]
     M = rows[:, cot].tocsr()

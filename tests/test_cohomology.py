@@ -257,7 +257,8 @@ def test_basis_properties(meshes, reference, name, method):
     check_basis(sc, res, b1)
     want = "tree-cotree" if (method == "auto" and name in SURFACES) else "general"
     assert res.method == want
-    assert res.betti[LARGE_PRIME] == b1
+    # tree-cotree (closed orientable surfaces: no torsion) checks b1 over Z/2 only
+    assert res.betti[2 if res.method == "tree-cotree" else LARGE_PRIME] == b1
     # values are exact integers on these meshes
     assert np.array_equal(res.cochains, np.rint(res.cochains))
     if method == "auto":
