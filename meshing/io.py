@@ -1,24 +1,55 @@
-"""Mesh files in and out, through libigl (triangle meshes) and meshio (tet and VTK meshes).
+"""Mesh files in and out (libigl, meshio) and conversions from/to open3d.
 
 Formats: triangle meshes ``.obj .off .ply .stl`` (libigl; STL facets come unmerged and are
-welded by exact coordinate equality), tet or triangle meshes ``.vtu .vtk .msh .mesh`` (meshio).
-Every reader returns fresh ``(V, S)`` arrays: ``V`` float64 (n, 3), ``S`` int64 (m, 3) triangles
-or (m, 4) tets (when a file holds both, the tets). Unreferenced vertices are kept in ``V`` (the
-complex built from ``S`` ignores them); :func:`read_mesh` reports their number in its
-``info`` dict.
+welded by exact coordinate equality), tet or triangle meshes ``.vtu .vtk .msh .mesh`` (meshio;
+``.msh`` is written as Gmsh 4.1 binary). Every reader returns fresh ``(V, S)`` arrays: ``V``
+float64 (n, 3), ``S`` int64 (m, 3) triangles or (m, 4) tets (when a file holds both, the
+tets). Precision of a write/read round trip: ``.ply`` is written as binary PLY with float64
+coordinates (exact; libigl's ASCII PLY would keep only about 6 digits), ``.stl`` as binary STL
+(float32 by the format), ``.obj``/``.off`` as text with 15 significant digits (about 5e-15
+relative); the meshio formats are exact. Unreferenced vertices are kept in ``V`` (the complex
+built from ``S`` ignores them); :func:`read_mesh` reports their number in its ``info`` dict.
+
+Per-cell data (:func:`write_mesh` ``cell_data``): ``.vtu``, ``.vtk`` and ``.msh`` keep any
+number of named ``(m,)`` or ``(m, c)`` arrays exactly; ``.mesh`` (Medit) keeps one integer
+label per cell, read back under the name ``"medit:ref"``; the triangle formats keep none.
+
+open3d (imported only inside the functions that need it, it is slow to import):
+:func:`to_open3d_triangle_mesh`, :func:`from_open3d_triangle_mesh`,
+:func:`to_open3d_tetra_mesh`, :func:`from_open3d_tetra_mesh` (open3d's int32 indices come
+back as int64) and :func:`open3d_level_set` (open3d's marching tetrahedra, used as a
+cross-check of :func:`meshing.marching.marching_tets`).
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 from pathlib import Path
 
 import numpy as np
 
-__all__ = ["MeshReadError", "read_mesh", "write_mesh"]
+from dec._validate import as_index_array, as_points
+
+__all__ = [
+    "MeshReadError",
+    "from_open3d_tetra_mesh",
+    "from_open3d_triangle_mesh",
+    "open3d_level_set",
+    "read_mesh",
+    "to_open3d_tetra_mesh",
+    "to_open3d_triangle_mesh",
+    "write_mesh",
+]
 
 TRIANGLE_FORMATS = (".obj", ".off", ".ply", ".stl")
 MESHIO_FORMATS = (".vtu", ".vtk", ".msh", ".mesh")
+# meshio format names tried in order for each extension (".msh" is ambiguous: Gmsh or ANSYS)
+_MESHIO_READ = {".vtu": ("vtu",), ".vtk": ("vtk",), ".msh": ("gmsh", "ansys"),
+                ".mesh": ("medit",)}
+_MESHIO_WRITE = {".vtu": "vtu", ".vtk": "vtk", ".msh": "gmsh", ".mesh": "medit"}
+_INT32_MAX = np.iinfo(np.int32).max
 
 
 class MeshReadError(ValueError):
@@ -29,6 +60,82 @@ def _weld(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Merge vertices with identical coordinates (STL stores three per facet)."""
     uniq, inv = np.unique(V, axis=0, return_inverse=True)
     return uniq, inv.reshape(-1)[F]
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else ""
+
+
+def _meshio_read(path: Path, ext: str):
+    """meshio.read, trying each format of the extension; never exits, never prints.
+
+    meshio prints a failed reader's message and calls ``sys.exit(1)`` when no reader
+    succeeds; both are captured here and turned into a :class:`MeshReadError`.
+    """
+    import meshio
+
+    errors = []
+    for fmt in _MESHIO_READ[ext]:
+        out, err = io.StringIO(), io.StringIO()
+        try:
+            with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+                return meshio.read(os.fspath(path), file_format=fmt)
+        except SystemExit:
+            msg = (out.getvalue().strip() or err.getvalue().strip()).splitlines()
+            errors.append(f"{fmt}: {msg[0] if msg else 'unreadable'}")
+        except Exception as exc:  # a reader's own parse error
+            errors.append(f"{fmt}: {type(exc).__name__}: {_first_line(exc)}")
+    raise MeshReadError(f"{path}: could not read as a mesh ({'; '.join(errors)})")
+
+
+def _sniff_triangle_file(path: Path, ext: str) -> None:
+    """Cheap checks before libigl parses a file: not empty, and (OFF, PLY, STL) a header whose
+    element counts fit in the file size. libigl allocates what a header declares before it
+    reads anything, so a two-line file declaring 1e9 vertices would exhaust memory."""
+    size = path.stat().st_size
+    if size == 0:
+        raise MeshReadError(f"{path}: empty mesh (the file is empty)")
+    with open(path, "rb") as fh:
+        head = fh.read(4096)
+    if ext == ".off":
+        tokens = b" ".join(line.split(b"#")[0] for line in head.splitlines()).split()
+        if tokens and tokens[0].endswith(b"OFF") and len(tokens) >= 4:
+            try:
+                nv, nf = int(tokens[1]), int(tokens[2])
+            except ValueError:
+                return                                  # libigl reports the bad header
+            if nv < 0 or nf < 0 or 6 * nv + 8 * nf > size:
+                raise MeshReadError(f"{path}: could not read as a mesh (the header declares "
+                                    f"{nv} vertices and {nf} faces, more than {size} bytes "
+                                    "can hold)")
+    elif ext == ".ply":
+        if not head.startswith(b"ply"):
+            raise MeshReadError(f"{path}: could not read as a mesh (no 'ply' magic number)")
+        lines = head.split(b"end_header")[0].splitlines()
+        ascii_ = any(line.split()[:2] == [b"format", b"ascii"] for line in lines if line.split())
+        need = 0
+        for line in lines:
+            w = line.split()
+            if len(w) == 3 and w[0] == b"element":
+                try:
+                    count = int(w[2])
+                except ValueError:
+                    return
+                if count < 0:
+                    need = size + 1
+                elif w[1] == b"vertex":
+                    need += count * (6 if ascii_ else 3)
+                elif w[1] == b"face":
+                    need += count * (8 if ascii_ else 4)
+        if need > size:
+            raise MeshReadError(f"{path}: could not read as a mesh (the header declares more "
+                                f"elements than {size} bytes can hold)")
+    elif ext == ".stl":
+        binary_ok = size >= 84 and 84 + 50 * int.from_bytes(head[80:84], "little") == size
+        if not binary_ok and not head.lstrip().startswith(b"solid"):
+            raise MeshReadError(f"{path}: could not read as a mesh (neither ASCII STL, which "
+                                "starts with 'solid', nor binary STL of consistent size)")
 
 
 def read_mesh(path) -> tuple[np.ndarray, np.ndarray, dict]:
@@ -43,7 +150,10 @@ def read_mesh(path) -> tuple[np.ndarray, np.ndarray, dict]:
     V : (n, 3) float64
     S : (m, 3) or (m, 4) int64
     info : dict
-        ``format``, ``unreferenced_vertices``.
+        ``format`` (the extension), ``unreferenced_vertices`` (int) and ``cell_data`` (dict
+        name -> array with one row per row of ``S``; empty for the triangle formats; Gmsh
+        files add ``"gmsh:geometrical"``/``"gmsh:physical"`` tags, Medit files
+        ``"medit:ref"``).
 
     Raises
     ------
@@ -55,33 +165,34 @@ def read_mesh(path) -> tuple[np.ndarray, np.ndarray, dict]:
     if not path.is_file():
         raise MeshReadError(f"{path}: no such file")
     ext = path.suffix.lower()
+    cell_data: dict[str, np.ndarray] = {}
     try:
         if ext in TRIANGLE_FORMATS:
             import igl
 
+            _sniff_triangle_file(path, ext)
             V, F = igl.read_triangle_mesh(os.fspath(path))
             V = np.asarray(V, dtype=np.float64)
             S = np.asarray(F, dtype=np.int64)
             if ext == ".stl" and len(S):
                 V, S = _weld(V, S)
         elif ext in MESHIO_FORMATS:
-            import meshio
-
-            m = meshio.read(os.fspath(path))
+            if path.stat().st_size == 0:
+                raise MeshReadError(f"{path}: empty mesh (the file is empty)")
+            m = _meshio_read(path, ext)
             V = np.asarray(m.points, dtype=np.float64)
             if V.ndim == 2 and V.shape[1] == 2:
                 V = np.hstack([V, np.zeros((len(V), 1))])
-            blocks = {}
-            for cb in m.cells:
-                blocks.setdefault(cb.type, []).append(np.asarray(cb.data))
-            if "tetra" in blocks:
-                S = np.vstack(blocks["tetra"])
-            elif "triangle" in blocks:
-                S = np.vstack(blocks["triangle"])
-            else:
+            blocks: dict[str, list[int]] = {}
+            for i, cb in enumerate(m.cells):
+                blocks.setdefault(cb.type, []).append(i)
+            kind = "tetra" if "tetra" in blocks else "triangle" if "triangle" in blocks else None
+            if kind is None:
                 raise MeshReadError(f"{path}: no triangle or tetra cells "
                                     f"(found {sorted(blocks) or 'none'})")
-            S = S.astype(np.int64)
+            S = np.vstack([np.asarray(m.cells[i].data) for i in blocks[kind]]).astype(np.int64)
+            for name, arrays in m.cell_data.items():
+                cell_data[name] = np.concatenate([np.asarray(arrays[i]) for i in blocks[kind]])
         else:
             raise MeshReadError(f"{path}: unsupported extension {ext!r}; use one of "
                                 f"{', '.join(TRIANGLE_FORMATS + MESHIO_FORMATS)}")
@@ -89,9 +200,8 @@ def read_mesh(path) -> tuple[np.ndarray, np.ndarray, dict]:
         raise
     except Exception as exc:  # a library's own parse error: report it in one line
         raise MeshReadError(f"{path}: could not read as a mesh ({type(exc).__name__}: "
-                            f"{str(exc).strip().splitlines()[0] if str(exc).strip() else ''})"
-                            ) from exc
-    if V.ndim != 2 or V.shape[1] != 3 or len(S) == 0 or S.ndim != 2:
+                            f"{_first_line(exc)})") from exc
+    if V.ndim != 2 or V.shape[1] != 3 or len(S) == 0 or S.ndim != 2 or S.shape[1] not in (3, 4):
         raise MeshReadError(f"{path}: empty mesh or not a 3D triangle/tet mesh "
                             f"(vertices {V.shape}, cells {S.shape})")
     if not np.isfinite(V).all():
@@ -100,27 +210,164 @@ def read_mesh(path) -> tuple[np.ndarray, np.ndarray, dict]:
         raise MeshReadError(f"{path}: cell indices out of range [0, {len(V)})")
     used = np.zeros(len(V), dtype=bool)
     used[S.ravel()] = True
-    return V, S, {"format": ext, "unreferenced_vertices": int((~used).sum())}
+    return V, S, {"format": ext, "unreferenced_vertices": int((~used).sum()),
+                  "cell_data": cell_data}
+
+
+def _check_mesh(V, S, name: str = "S", widths=(3, 4)) -> tuple[np.ndarray, np.ndarray]:
+    """Validated float64 (n, 3) vertices and int64 cells of an allowed width, in range."""
+    Vc = as_points(V, "V", dim=3)
+    Sc = as_index_array(S, name)
+    if Sc.shape[1] not in widths:
+        want = " or ".join(str(w) for w in widths)
+        raise ValueError(f"{name} must have {want} columns, got shape {Sc.shape}")
+    big = Sc >= len(Vc)
+    if big.any():
+        row = int(np.nonzero(big.any(axis=1))[0][0])
+        raise ValueError(f"{name} row {row} {Sc[row].tolist()} has an index >= {len(Vc)} "
+                         f"(V has {len(Vc)} rows)")
+    return Vc, Sc
 
 
 def write_mesh(path, V, S, *, cell_data: dict | None = None) -> None:
     """Write a triangle or tet mesh (and optional per-cell arrays) with meshio or libigl.
 
-    ``.vtu`` keeps ``cell_data`` (name -> (m,) or (m, 3) arrays) for ParaView.
+    Parameters
+    ----------
+    path : str or Path
+        The extension picks the format (see the module docstring).
+    V : (n, 3) float array
+    S : (m, 3) or (m, 4) int array
+    cell_data : dict, optional
+        name -> ``(m,)`` or ``(m, c)`` array. ``.vtu``, ``.vtk`` and ``.msh`` keep any number
+        of them (``.vtu`` for ParaView); ``.mesh`` keeps exactly one integer ``(m,)`` array.
+
+    Raises
+    ------
+    ValueError
+        Malformed ``V``/``S``/``cell_data``, tets or cell data for a triangle-only format, an
+        unsupported extension, or cell data that the format cannot hold.
     """
     path = Path(path)
-    V = np.asarray(V, dtype=np.float64)
-    S = np.asarray(S, dtype=np.int64)
+    Vc, Sc = _check_mesh(V, S)
     ext = path.suffix.lower()
-    if ext in TRIANGLE_FORMATS and S.shape[1] == 3 and not cell_data:
+    data = {}
+    for key, val in (cell_data or {}).items():
+        arr = np.asarray(val)
+        if not isinstance(key, str) or arr.ndim not in (1, 2) or arr.shape[0] != len(Sc):
+            raise ValueError(f"cell_data[{key!r}] must be named by a str and have shape "
+                             f"({len(Sc)},) or ({len(Sc)}, c), got {arr.shape}")
+        data[key] = [arr]
+    if ext in TRIANGLE_FORMATS and Sc.shape[1] == 3 and not data:
         import igl
 
-        igl.write_triangle_mesh(os.fspath(path), V, S)
+        binary = ext in (".ply", ".stl")
+        igl.write_triangle_mesh(os.fspath(path), Vc, Sc, encoding=igl.FileEncoding.Binary
+                                if binary else igl.FileEncoding.Ascii)
         return
     if ext not in MESHIO_FORMATS:
         raise ValueError(f"cannot write {ext!r} with cell data or tets; use .vtu")
+    if ext == ".mesh" and data and (len(data) != 1 or any(
+            v[0].ndim != 1 or not np.issubdtype(v[0].dtype, np.integer) for v in data.values())):
+        raise ValueError("a Medit .mesh file holds one integer label per cell: give a single "
+                         "integer (m,) array in cell_data, or write .vtu")
     import meshio
 
-    kind = {3: "triangle", 4: "tetra"}[S.shape[1]]
-    data = {k: [np.asarray(v)] for k, v in (cell_data or {}).items()}
-    meshio.write(os.fspath(path), meshio.Mesh(V, [(kind, S)], cell_data=data))
+    kind = {3: "triangle", 4: "tetra"}[Sc.shape[1]]
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        meshio.write(os.fspath(path), meshio.Mesh(Vc, [(kind, Sc)], cell_data=data),
+                     file_format=_MESHIO_WRITE[ext])
+
+
+# --------------------------------------------------------------------------- open3d
+
+
+def _int32(S: np.ndarray, name: str) -> np.ndarray:
+    if S.size and S.max() > _INT32_MAX:
+        raise ValueError(f"{name} has an index above {_INT32_MAX}: open3d stores int32")
+    return S.astype(np.int32)
+
+
+def to_open3d_triangle_mesh(V, F):
+    """An ``open3d.geometry.TriangleMesh`` with vertices ``V`` (n, 3) and triangles ``F``.
+
+    Raises
+    ------
+    ValueError
+        Malformed ``V`` or ``F`` (shape, dtype, NaN/inf, indices out of range).
+    """
+    import open3d as o3d
+
+    Vc, Fc = _check_mesh(V, F, "F", (3,))
+    return o3d.geometry.TriangleMesh(o3d.utility.Vector3dVector(Vc.copy()),
+                                     o3d.utility.Vector3iVector(_int32(Fc, "F")))
+
+
+def from_open3d_triangle_mesh(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """``(V, F)``: float64 (n, 3) and int64 (m, 3) copies of an open3d TriangleMesh."""
+    import open3d as o3d
+
+    if not isinstance(mesh, o3d.geometry.TriangleMesh):
+        raise ValueError(f"expected an open3d.geometry.TriangleMesh, got {type(mesh).__name__}")
+    V = np.array(mesh.vertices, dtype=np.float64).reshape(-1, 3)
+    F = np.array(mesh.triangles, dtype=np.int64).reshape(-1, 3)
+    return V, F
+
+
+def to_open3d_tetra_mesh(V, T):
+    """An ``open3d.geometry.TetraMesh`` with vertices ``V`` (n, 3) and tets ``T`` (k, 4).
+
+    Raises
+    ------
+    ValueError
+        Malformed ``V`` or ``T`` (shape, dtype, NaN/inf, indices out of range).
+    """
+    import open3d as o3d
+
+    Vc, Tc = _check_mesh(V, T, "T", (4,))
+    return o3d.geometry.TetraMesh(o3d.utility.Vector3dVector(Vc.copy()),
+                                  o3d.utility.Vector4iVector(_int32(Tc, "T")))
+
+
+def from_open3d_tetra_mesh(mesh) -> tuple[np.ndarray, np.ndarray]:
+    """``(V, T)``: float64 (n, 3) and int64 (k, 4) copies of an open3d TetraMesh."""
+    import open3d as o3d
+
+    if not isinstance(mesh, o3d.geometry.TetraMesh):
+        raise ValueError(f"expected an open3d.geometry.TetraMesh, got {type(mesh).__name__}")
+    V = np.array(mesh.vertices, dtype=np.float64).reshape(-1, 3)
+    T = np.array(mesh.tetras, dtype=np.int64).reshape(-1, 4)
+    return V, T
+
+
+def open3d_level_set(V, T, values, level=0.0) -> tuple[np.ndarray, np.ndarray]:
+    """open3d's marching tetrahedra: ``TetraMesh.extract_triangle_mesh(values, level)``.
+
+    Returns ``(V0, F0)`` (float64, int64): one vertex per crossing edge, normals along
+    increasing values. No interpolation matrices; use
+    :func:`meshing.marching.marching_tets` for those (this is its cross-check).
+
+    Raises
+    ------
+    ValueError
+        Malformed mesh, ``values`` not a finite ``(n,)`` array, non-finite ``level``.
+    """
+    import open3d as o3d
+
+    tm = to_open3d_tetra_mesh(V, T)
+    n = len(tm.vertices)
+    vals = np.asarray(values)
+    if vals.dtype == bool or not (np.issubdtype(vals.dtype, np.floating)
+                                  or np.issubdtype(vals.dtype, np.integer)):
+        raise ValueError(f"values must be a real array, got dtype {vals.dtype}")
+    if vals.shape != (n,):
+        raise ValueError(f"values must have shape ({n},), got {vals.shape}")
+    vals = vals.astype(np.float64)
+    if not np.isfinite(vals).all():
+        i = int(np.nonzero(~np.isfinite(vals))[0][0])
+        raise ValueError(f"values has NaN or inf; first at vertex {i}")
+    lev = float(level)
+    if not np.isfinite(lev):
+        raise ValueError(f"level must be finite, got {level!r}")
+    out = tm.extract_triangle_mesh(o3d.utility.DoubleVector(vals), lev)
+    return from_open3d_triangle_mesh(out)

@@ -142,7 +142,10 @@ class LevelSetMesh:
         the midpoint in its tet, on the tet's 4 corners. Kind 3: the barycentric coordinates of
         the midpoint in its ambient triangle, divided by the number of tets sharing that
         triangle, on the triangle's 3 corners in each of them (6 corners inside, 3 on the
-        boundary of the tet mesh). Rows sum to 1.
+        boundary of the tet mesh). Rows sum to 1. The tets around a triangle are found as the
+        tets whose level-set polygon has the edge as a side, which for a conforming tet mesh
+        are exactly the tets sharing that triangle. A crossing at an ambient vertex (see
+        ``n_degenerate``) leaves explicit 0.0 entries in ``B_V`` and ``B_F``.
     n_degenerate : int
         Number of ambient vertices (referenced by ``T``) whose value equals ``level`` exactly.
     min_area_ratio : float
@@ -330,14 +333,16 @@ def marching_tets(V, T, values, level=0.0) -> LevelSetMesh:
 
     # (edge, tet) incidences: every tet containing the edge's ambient simplex has the edge as a
     # side (kind 3) or diagonal (kind 4) of its level-set polygon
-    pair = np.unique(side_edge * k + np.tile(face_tet, 3))
+    pair = np.sort(side_edge * k + np.tile(face_tet, 3))
+    pair = pair[np.concatenate([[True], pair[1:] != pair[:-1]])]
     pe, pt = pair // k, pair % k
     count = np.bincount(pe, minlength=e0)
     edge_tet = np.full(e0, -1, dtype=np.int64)
     k4 = edge_kind[pe] == 4
     edge_tet[pe[k4]] = pt[k4]
 
-    B_F = _corner_interpolator(Tc, vertex_edge, t, edges0, pe, pt, count, e0, k)
+    B_F = _corner_interpolator(Tc, vertex_edge, t, edges0, edge_kind, edge_triangle, pe, pt,
+                               count, k)
 
     areas = 0.5 * np.linalg.norm(np.cross(V0[F0[:, 1]] - V0[F0[:, 0]],
                                           V0[F0[:, 2]] - V0[F0[:, 0]]), axis=1)
@@ -410,25 +415,42 @@ def _unique_edges(F0, n0):
     return edges0, inv.reshape(-1)
 
 
-def _corner_interpolator(Tc, vertex_edge, t, edges0, pe, pt, count, e0, k):
-    """B_F from the (edge, tet) incidences ``(pe, pt)``.
+def _corner_interpolator(Tc, vertex_edge, t, edges0, edge_kind, edge_triangle, pe, pt, count,
+                         k):
+    """B_F from the (edge, tet) incidences ``(pe, pt)`` (sorted by edge, then tet).
 
     The midpoint of edge ``(u, w)`` is ``((1-t_u) V[a_u] + t_u V[b_u] + (1-t_w) V[a_w] +
-    t_w V[b_w]) / 2``: these four weights are its barycentric coordinates in the ambient
-    triangle (kind 3, one label shared and summed) or tet (kind 4). Each incident tet gets them
-    on its own corners, divided by the number of incident tets.
+    t_w V[b_w]) / 2``: these four weights are its barycentric coordinates in the ambient tet
+    (kind 4: four distinct labels) or triangle (kind 3: the shared label's two weights are
+    summed). Each incident tet gets them on its own corners, divided by the number of
+    incident tets.
     """
-    u, w = edges0[pe, 0], edges0[pe, 1]
-    labels = np.stack([vertex_edge[u, 0], vertex_edge[u, 1],
-                       vertex_edge[w, 0], vertex_edge[w, 1]], axis=1)
-    weights = 0.5 * np.stack([1.0 - t[u], t[u], 1.0 - t[w], t[w]], axis=1)
-    weights /= count[pe][:, None]
-    match = Tc[pt][:, None, :] == labels[:, :, None]         # (p, 4 labels, 4 corners)
-    if not match.any(axis=2).all():  # pragma: no cover - incidences come from the tets
+    e0 = len(edges0)
+    u, w = edges0[:, 0], edges0[:, 1]
+    lab = np.concatenate([vertex_edge[u], vertex_edge[w]], axis=1)       # (e0, 4)
+    wt = 0.5 * np.stack([1.0 - t[u], t[u], 1.0 - t[w], t[w]], axis=1)
+    k3 = np.nonzero(edge_kind == 3)[0]
+    if k3.size:
+        tri = edge_triangle[k3]
+        L3, W3 = lab[k3], wt[k3]
+        merged = np.zeros((len(k3), 4))
+        for j in range(3):
+            merged[:, j] = (W3 * (L3 == tri[:, j:j + 1])).sum(axis=1)
+        lab[k3, :3], lab[k3, 3] = tri, -1
+        wt[k3] = merged
+    L = lab[pe]
+    W = wt[pe] / count[pe][:, None]
+    Tt = Tc[pt]
+    loc = np.zeros(L.shape, dtype=np.int64)
+    for i in range(1, 4):
+        loc += i * (Tt[:, i:i + 1] == L)
+    valid = L >= 0
+    if not (np.take_along_axis(Tt, loc, axis=1) == L)[valid].all():  # pragma: no cover
         raise RuntimeError("internal error: a crossing edge is not in its tet")
-    corner = 4 * pt[:, None] + match.argmax(axis=2)
-    B = sp.coo_matrix((weights.ravel(), (np.repeat(pe, 4), corner.ravel())),
-                      shape=(e0, 4 * k)).tocsr()
-    B.sum_duplicates()
+    corner = (4 * pt[:, None] + loc)[valid]
+    nnz_row = np.bincount(pe, weights=valid.sum(axis=1), minlength=e0).astype(np.int64)
+    indptr = np.concatenate([[0], np.cumsum(nnz_row)])
+    B = sp.csr_matrix((W[valid], corner, indptr), shape=(e0, 4 * k))
+    B.has_sorted_indices = False
     B.sort_indices()
     return B
