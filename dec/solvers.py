@@ -29,6 +29,7 @@ import scipy.sparse.linalg as spla
 from dec.errors import SolverError
 
 __all__ = [
+    "PSDSolver",
     "SPDFactor",
     "SingularSPDSolver",
     "available_backends",
@@ -184,6 +185,57 @@ class SingularSPDSolver:
         x = np.zeros_like(bc)
         x[self._keep] = self._factor.solve(bc[self._keep])
         return x - self._block_mean(x)[self._labels]
+
+
+class PSDSolver:
+    r"""Minimum-residual solves of :math:`A x = b` for a sparse symmetric positive
+    *semi*-definite ``A`` with an unknown (small) kernel and a consistent right-hand side
+    (:math:`b \in \operatorname{Im} A`).
+
+    ``A + delta I`` (``delta = shift * mean(diag A)``) is factored once; each solve runs
+    iterative refinement :math:`x \leftarrow x + (A + \delta I)^{-1}(b - A x)` from
+    :math:`x = 0`. In exact arithmetic every iterate stays in :math:`\operatorname{Im} A` (the
+    shifted matrix keeps the eigenspaces of ``A``) and the error of each eigencomponent is
+    multiplied by :math:`\delta / (\lambda + \delta)` per step. In floating point the kernel
+    component picks up round-off amplified by :math:`1/\delta` (about ``eps / shift``, 1e-6
+    relative): irrelevant to every quantity in the range (``A x``, or ``G x`` when
+    ``A = G^T M G``), which is what the shift must not change, and does not. Raises
+    :class:`~dec.SolverError` if ``|b - A x| > rtol |b|`` after ``max_steps``.
+    """
+
+    def __init__(self, A, *, shift: float = 1e-10, rtol: float = 1e-12, max_steps: int = 30,
+                 backend: str | None = None) -> None:
+        A = _check_square(A)
+        self._A = A.tocsr()
+        d = A.diagonal()
+        self.delta = float(shift * (np.abs(d).mean() if len(d) else 1.0))
+        self._factor = SPDFactor((A + self.delta * sp.eye(A.shape[0], format="csc")).tocsc(),
+                                 backend)
+        self.backend = self._factor.backend
+        self.rtol, self.max_steps = rtol, max_steps
+        self.shape = A.shape
+        self.last_steps = 0
+        self.last_residual = 0.0
+
+    def solve(self, b) -> np.ndarray:
+        b = np.asarray(b, dtype=np.float64)
+        nb = np.linalg.norm(b, axis=0)
+        x = np.zeros_like(b)
+        r = b.copy()
+        step = 0
+        while True:
+            step += 1
+            x = x + self._factor.solve(r)
+            r = b - self._A @ x
+            res = float(np.max(np.linalg.norm(r, axis=0) / np.where(nb > 0, nb, 1.0)))
+            if res <= self.rtol or step >= self.max_steps:
+                break
+        self.last_steps, self.last_residual = step, res
+        if res > self.rtol:
+            raise SolverError(f"refinement did not reach rtol {self.rtol:.1e} in {step} steps "
+                              f"(relative residual {res:.2e}); is b in the range of A?",
+                              iterations=step, residual=res)
+        return x
 
 
 def _check_iterative(name, info, iterations, residual, rtol):

@@ -79,3 +79,29 @@ def test_cg_and_lsqr_check_convergence():
     assert np.linalg.norm(A @ x - b) / np.linalg.norm(b) < 1e-8
     with pytest.raises(SolverError, match="iteration limit"):
         lsqr(A, b, iter_lim=2)
+
+
+def test_psd_solver_unknown_kernel_min_norm():
+    from dec.solvers import PSDSolver
+
+    # a Laplacian plus a rank-deficient term: kernel = constants on two components
+    _, F = P.torus(n_major=10, n_minor=6)
+    sc = SimplicialComplex(np.vstack([F, F + F.max() + 1]))
+    L = graph_laplacian(sc)
+    rng = np.random.default_rng(4)
+    b = L @ rng.standard_normal(L.shape[0])               # consistent right-hand side
+    s = PSDSolver(L)
+    x = s.solve(b)
+    assert np.linalg.norm(L @ x - b) / np.linalg.norm(b) < 1e-12
+    # the kernel component is only round-off amplified by 1/shift (~eps/1e-10), not O(1)
+    _, lab = sc.connected_components()
+    for c in range(2):
+        assert abs(x[lab == c].mean()) < 1e-4 * np.abs(x).max()
+    assert 1 <= s.last_steps <= 5
+    # the shift changes no output that lives in the range (here d0 x, the gradient)
+    x2 = PSDSolver(L, shift=1e-8).solve(b)
+    d0 = sc.d(0)
+    assert np.abs(d0 @ (x2 - x)).max() < 1e-10 * np.abs(d0 @ x).max()
+    # an inconsistent right-hand side cannot reach the tolerance
+    with pytest.raises(SolverError, match="refinement"):
+        PSDSolver(L, max_steps=5).solve(b + 1.0)

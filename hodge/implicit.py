@@ -1,0 +1,318 @@
+r"""Implicit Helmholtz-Hodge decomposition on a tetrahedral band (report Section 2), sparse.
+
+A tet-based field ``v`` ``(k, 3)`` on a band :math:`\mathcal{M}` around :math:`S_0 = \{\phi =
+0\}` is split into mutually :math:`M_T`-orthogonal parts
+
+.. math:: v = \underbrace{(v \cdot n) n}_{\text{normal}}
+          + \underbrace{\Pi_\phi G \Lambda_V f^0_*}_{\text{curl-free}}
+          + \underbrace{M_T^{-1} C_\phi^T \Lambda_F g^0_*}_{\text{divergence-free}}
+          + \underbrace{B_{\mathcal{H}} c_*}_{\text{harmonic}} + r,
+
+each the :math:`M_T`-orthogonal projection of ``v`` onto the image of its operator (report
+2.3), ``r`` the part of ``v`` in :math:`\ker H_2` outside the harmonic space (reported).
+
+How it is made sparse (never forming :math:`\Lambda_V`, :math:`\Lambda_F`, ``R`` or a basis of
+:math:`\ker H_2` densely):
+
+* **Curl-free.** :math:`\operatorname{Im}(G_\phi \Lambda_V) = \operatorname{Im}(G_\phi)`
+  whenever :math:`\ker B_V = \operatorname{span}(\phi)` (true for the crossing-tet bands: every
+  band vertex lies on a crossing edge; checked against the dense oracle). Proof:
+  :math:`\operatorname{Im}\Lambda_V = N_V^{-1}\phi^\perp` with :math:`N_V = A_V^T A_V`, a
+  hyperplane containing the constants (:math:`N_V 1 = \lambda B_V^T 1 \perp \phi` because
+  :math:`B_V\phi = 0`) but not :math:`\phi` (:math:`\phi^T N_V \phi = |N G\phi|^2_{M^*} > 0`),
+  and :math:`\ker G_\phi \ni \phi`, so adding the kernel gives all of :math:`\mathbb{R}^{|V|}`.
+  The part is therefore the projection onto :math:`\operatorname{Im} G_\phi`: one sparse
+  solve with :math:`L_\phi = G_\phi^T M_T G_\phi` (positive semidefinite, kernel
+  :math:`\supseteq \operatorname{span}(1, \phi)`), factored once.
+* **Divergence-free.** :math:`\operatorname{Im}(M_T^{-1} C_\phi^T \Lambda_F) =
+  \operatorname{Im}(M_T^{-1} C_\phi^T)` when :math:`\Lambda_F^T` is injective on
+  :math:`\operatorname{Im} C_\phi` (the report observes that it is "in practice"; the tests
+  check the equality of images and of parts against the dense oracle), so the part is the
+  projection onto :math:`\operatorname{Im}(M_T^{-1} C_\phi^T)`: one solve with
+  :math:`L_F = C_\phi M_T^{-1} C_\phi^T` (kernel :math:`\ker C_\phi^T`).
+* Both singular systems are solved by :class:`dec.solvers.PSDSolver` (a shifted factor plus
+  iterative refinement that converges to the minimum-norm solution: the shift changes no
+  output).
+* **Harmonic.** With the two images above, :math:`\ker H_2` is the tangential fields with
+  :math:`G_\phi^T M_T h = 0` and :math:`C_\phi h = 0`, and
+  :math:`P_H = I - P_{normal} - P_{grad} - P_{rot}` is the exact :math:`M_T`-orthogonal
+  projector onto it (the three images are mutually orthogonal: :math:`C_\phi G_\phi = 0`).
+  :math:`P_H` applied to random fields spans :math:`\ker H_2` (its dimension ``d`` is found
+  from the singular values; on crossing-tet bands it is small, e.g. 4 on a torus band); the
+  harmonic space is the ``2g``-dimensional subspace of :math:`\ker H_2` with the lowest
+  Rayleigh quotients of :math:`L_H = H_3^T M_H H_3` (basis-independent), and the spectral gap
+  :math:`\lambda_{2g+1} / \lambda_{2g}` is reported. The report's selection (the ``2g``
+  columns of a given basis of :math:`\ker H_2` with the lowest :math:`h^T L_H h`) is available
+  as ``harmonic="report"``; it depends on the basis.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+import scipy.sparse as sp
+
+from dec import TopologyError
+from dec.solvers import PSDSolver
+from hodge import implicit_operators as iop
+
+__all__ = ["ImplicitDecomposer", "ImplicitDecomposition", "decompose_implicit"]
+
+
+@dataclass(frozen=True, eq=False)
+class ImplicitDecomposition:
+    """Parts on the band (``(k, 3)`` tet fields), their restriction to the level-set mesh
+    (``(m0, 3)`` face fields, ``*_surface``), potentials and the report."""
+
+    normal: np.ndarray
+    curl_free: np.ndarray
+    div_free: np.ndarray
+    harmonic: np.ndarray
+    remainder: np.ndarray
+    f: np.ndarray
+    g: np.ndarray
+    surface: dict = field(default_factory=dict)
+    report: dict = field(default_factory=dict)
+
+
+class ImplicitDecomposer:
+    """Operators, factorisations and the harmonic basis of one band, reused for every field.
+
+    Parameters
+    ----------
+    band : meshing.Band
+        A band whose topology check passed (it is re-checked here).
+    harmonic : {"rayleigh", "report"}
+        Basis-independent Rayleigh selection (default) or the report's column selection.
+    samples : int, optional
+        Number of random fields used to span ``ker H2`` (default ``2g + 12``; doubled while it
+        is not enough, up to ``max_samples``).
+    seed : int
+        Seed of those random fields (the spanned space does not depend on it).
+    backend : str, optional
+        Sparse Cholesky backend.
+    """
+
+    def __init__(self, band, *, harmonic: str = "rayleigh", samples: int | None = None,
+                 max_samples: int = 400, seed: int = 0, backend: str | None = None) -> None:
+        if harmonic not in ("rayleigh", "report"):
+            raise ValueError(f"harmonic must be 'rayleigh' or 'report', got {harmonic!r}")
+        t0 = time.perf_counter()
+        self.band = band
+        top = band.check_topology()
+        if top["genus"] is None:
+            raise TopologyError("the level-set mesh is not a closed orientable surface")
+        self.genus = int(top["genus"])
+        self.harmonic_method = harmonic
+        self.samples, self.max_samples, self.seed = samples, max_samples, seed
+        self.backend = backend
+        V, T, values = band.V, band.T, band.values - band.level
+        self.V, self.T, self.values = V, T, values
+        k = len(T)
+        sc = band.complex
+        self.normals = iop.level_set_normals(V, T, values)
+        self.faces = iop.interior_faces(sc, V)
+        self.mass = iop.masses(V, T, self.faces)
+        self.G = iop.gradient_3d(V, T, len(V))
+        self.Pi = iop.projector(self.normals)
+        self.G_phi = (self.Pi @ self.G).tocsr()
+        self.C_phi, self.tau = iop.tangential_curl(self.faces, V, values, k)
+        self.C_3 = iop.curl_3d(self.faces, k)
+        self.perp = iop.normal_operator(self.normals)
+        self.timings = {"operators": time.perf_counter() - t0}
+
+    # ---------------------------------------------------------------- solvers (factor once)
+    @cached_property
+    def _solve_grad(self) -> PSDSolver:
+        t = time.perf_counter()
+        MT = sp.diags(self.mass["M_T"])
+        s = PSDSolver((self.G_phi.T @ MT @ self.G_phi).tocsc(), backend=self.backend)
+        self.timings["factor_grad"] = time.perf_counter() - t
+        return s
+
+    @cached_property
+    def _solve_rot(self) -> PSDSolver:
+        t = time.perf_counter()
+        inv = sp.diags(1.0 / self.mass["M_T"])
+        s = PSDSolver((self.C_phi @ inv @ self.C_phi.T).tocsc(), backend=self.backend)
+        self.timings["factor_rot"] = time.perf_counter() - t
+        return s
+
+    @cached_property
+    def L_H(self) -> sp.csr_matrix:
+        r""":math:`L_H = H_3^T M_H H_3`, :math:`H_3 = (G^T M_T; C_3)`,
+        :math:`M_H = \operatorname{diag}(M_V^{-1}, M_{F^i}^{-1})` (report 2.3.3)."""
+        MT = sp.diags(self.mass["M_T"])
+        D = (self.G.T @ MT).tocsr()
+        wV = sp.diags(1.0 / self.mass["M_V"])
+        wF = sp.diags(np.repeat(1.0 / self.mass["M_Fi"], 3))
+        return (D.T @ wV @ D + self.C_3.T @ wF @ self.C_3).tocsr()
+
+    # ---------------------------------------------------------------- projections
+    def _normal(self, x: np.ndarray) -> np.ndarray:
+        u = x.reshape(len(self.T), 3, -1)
+        return (np.einsum("tc,tcj->tj", self.normals, u)[:, None, :]
+                * self.normals[:, :, None]).reshape(x.shape)
+
+    def _grad(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        MT = self.mass["M_T"]
+        f = self._solve_grad.solve(self.G_phi.T @ (MT[:, None] * x if x.ndim == 2 else MT * x))
+        return self.G_phi @ f, f
+
+    def _rot(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        g = self._solve_rot.solve(self.C_phi @ x)
+        w = (self.C_phi.T @ g) / (self.mass["M_T"] if x.ndim == 1 else
+                                  self.mass["M_T"][:, None])
+        return w, g
+
+    def project_harmonic_space(self, x: np.ndarray) -> np.ndarray:
+        r""":math:`P_H x = x - P_{normal} x - P_{grad} x - P_{rot} x` (columns allowed)."""
+        return x - self._normal(x) - self._grad(x)[0] - self._rot(x)[0]
+
+    def _inner(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        MT = self.mass["M_T"]
+        return a.T @ (MT[:, None] * b if b.ndim == 2 else MT * b)
+
+    # ---------------------------------------------------------------- harmonic space
+    @cached_property
+    def _kernel(self) -> dict:
+        """Orthonormal basis of ker H2 (dimension d) and the Rayleigh-Ritz data of L_H."""
+        t = time.perf_counter()
+        k = len(self.T)
+        m = self.samples or 2 * self.genus + 12
+        rng = np.random.default_rng(self.seed)
+        while True:
+            X = self.project_harmonic_space(rng.standard_normal((3 * k, m)))
+            w = np.sqrt(self.mass["M_T"])
+            U, s, _ = np.linalg.svd(w[:, None] * X, full_matrices=False)
+            tol = 1e-7 * s[0] if len(s) and s[0] > 0 else 0.0
+            d = int((s > tol).sum())
+            if d < m or m >= self.max_samples:
+                break
+            m = min(2 * m, self.max_samples)
+        if d >= m:
+            raise TopologyError(
+                f"ker H2 has dimension >= {m}: too large to span by sampling; use a thinner "
+                "band (the crossing tets, tet_band's default) ")
+        Q = U[:, :d] / w[:, None]                         # M_T-orthonormal basis
+        LQ = self.L_H @ Q
+        evals, evecs = np.linalg.eigh(Q.T @ LQ)
+        self.timings["harmonic_space"] = time.perf_counter() - t
+        return {"Q": Q, "dim": d, "evals": evals, "evecs": evecs,
+                "sv_gap": float(s[d] / s[d - 1]) if 0 < d < len(s) else 0.0,
+                "LQ_diag": np.einsum("ij,ij->j", Q, LQ)}
+
+    @cached_property
+    def _harmonic(self) -> np.ndarray:
+        kern = self._kernel
+        two_g = 2 * self.genus
+        if kern["dim"] < two_g:
+            raise TopologyError(f"ker H2 has dimension {kern['dim']} < 2g = {two_g}: the "
+                                "band cannot carry the harmonic fields of S0")
+        Q = kern["Q"]
+        if self.harmonic_method == "rayleigh":
+            H = Q @ kern["evecs"][:, :two_g]
+        else:                                              # the report's column selection
+            H = Q[:, np.argsort(kern["LQ_diag"])[:two_g]]
+        return H
+
+    def harmonic_basis(self) -> np.ndarray:
+        """``(2g, k, 3)`` M_T-orthonormal harmonic fields on the band (a copy)."""
+        H = self._harmonic
+        return H.T.reshape(H.shape[1], len(self.T), 3).copy()
+
+    def spectral_gap(self) -> float:
+        r""":math:`\lambda_{2g+1} / \lambda_{2g}` of :math:`L_H` on :math:`\ker H_2` (inf when
+        :math:`\dim\ker H_2 = 2g`; for genus 0 :math:`\lambda_1` itself is reported by
+        :meth:`report`)."""
+        ev, two_g = self._kernel["evals"], 2 * self.genus
+        if len(ev) <= two_g:
+            return float("inf")
+        return float(ev[two_g] / ev[two_g - 1]) if two_g > 0 else float("inf")
+
+    # ---------------------------------------------------------------- decomposition
+    def _check_field(self, v) -> np.ndarray:
+        k = len(self.T)
+        arr = np.asarray(v)
+        if arr.shape != (k, 3):
+            raise ValueError(f"field must have shape ({k}, 3) (one vector per tet), got "
+                             f"{arr.shape}")
+        if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
+            raise ValueError(f"field must be real, got dtype {arr.dtype}")
+        arr = np.array(arr, dtype=np.float64).reshape(-1)
+        if not np.isfinite(arr).all():
+            raise ValueError("field has NaN or inf")
+        return arr
+
+    def decompose(self, v) -> ImplicitDecomposition:
+        """Decompose a tet field ``v`` ``(k, 3)``; see the module docstring."""
+        x = self._check_field(v)
+        H = self._harmonic
+        t = time.perf_counter()
+        nrm = self._normal(x)
+        cf, f = self._grad(x)
+        df, g = self._rot(x)
+        coeffs = self._inner(H, x)
+        h = H @ coeffs
+        rem = x - nrm - cf - df - h
+        self.timings["solve"] = time.perf_counter() - t
+        parts = {"normal": nrm, "curl_free": cf, "div_free": df, "harmonic": h}
+        nv = float(np.sqrt(self._inner(x, x))) or 1.0
+        names = list(parts)
+        ortho = {f"{a}.{b}": abs(float(self._inner(parts[a], parts[b]))) / nv ** 2
+                 for i, a in enumerate(names) for b in names[i + 1:]}
+        k = len(self.T)
+        tangential = max(float(np.abs(self.perp @ p).max()) for p in (cf, df, h)) / max(
+            float(np.abs(x).max()), 1e-300)
+        kern = self._kernel
+        top = self.band.topology
+        report = {
+            "tets": k, "vertices": len(self.V), "surface_vertices": len(self.band.V0),
+            "surface_faces": len(self.band.F0),
+            "band_betti": top["band_betti"], "surface_betti": top["surface_betti"],
+            "betti": top["surface_betti"], "genus": self.genus,
+            "expected_harmonic_dim": 2 * self.genus, "harmonic_dim": int(H.shape[1]),
+            "ker_H2_dim": kern["dim"], "spectral_gap": self.spectral_gap(),
+            "rayleigh_quotients": kern["evals"][: 2 * self.genus + 2].tolist(),
+            "harmonic_method": self.harmonic_method,
+            "orthogonality_residual": max(ortho.values()), "orthogonality": ortho,
+            "reconstruction_residual": float(np.linalg.norm(
+                x - nrm - cf - df - h - rem) / max(np.linalg.norm(x), 1e-300)),
+            "kernel_remainder": float(np.sqrt(self._inner(rem, rem))) / nv,
+            "tangential_residual": tangential,
+            "refinement_steps": {"grad": self._solve_grad.last_steps,
+                                 "rot": self._solve_rot.last_steps},
+            "backend": self._solve_grad.backend,
+            "timings": dict(self.timings),
+        }
+        surf = self.band.surface
+        face_tet = surf.face_tet
+        surface = {name: p.reshape(k, 3)[face_tet] for name, p in parts.items()
+                   if name != "normal"}
+        surface["f0"] = surf.B_V @ f
+        return ImplicitDecomposition(
+            normal=nrm.reshape(k, 3), curl_free=cf.reshape(k, 3), div_free=df.reshape(k, 3),
+            harmonic=h.reshape(k, 3), remainder=rem.reshape(k, 3), f=f, g=g,
+            surface=surface, report=report)
+
+
+def decompose_implicit(phi_or_band, v=None, **kwargs) -> ImplicitDecomposition:
+    """Decompose ``v`` on a band (or on ``meshing.tet_band(phi)`` for a shape ``phi``).
+
+    ``v`` is a ``(k, 3)`` tet field, a callable ``v(points)`` evaluated at tet centroids, or
+    None (a random field, seed 0). Keywords go to :class:`ImplicitDecomposer`.
+    """
+    band = phi_or_band
+    if not hasattr(band, "surface"):
+        from meshing import tet_band
+
+        band = tet_band(phi_or_band)
+    dcp = ImplicitDecomposer(band, **kwargs)
+    if v is None:
+        v = np.random.default_rng(0).standard_normal((len(band.T), 3))
+    elif callable(v):
+        v = np.asarray(v(band.V[band.T].mean(axis=1)), dtype=np.float64)
+    return dcp.decompose(v)
