@@ -94,10 +94,15 @@ class ImplicitDecomposer:
         Seed of those random fields (the spanned space does not depend on it).
     backend : str, optional
         Sparse Cholesky backend.
+    lam : float, default 1.0
+        The weight :math:`\\lambda` of the level-set term in :math:`\\Lambda_V` (report 2.3.1).
+    edge_shift : float, default 1e-10
+        Relative shift of the KKT factor behind :meth:`extrapolate_edge`.
     """
 
     def __init__(self, band, *, harmonic: str = "rayleigh", samples: int | None = None,
-                 max_samples: int = 400, seed: int = 0, backend: str | None = None) -> None:
+                 max_samples: int = 400, seed: int = 0, backend: str | None = None,
+                 lam: float = 1.0, edge_shift: float = 1e-10) -> None:
         if harmonic not in ("rayleigh", "report"):
             raise ValueError(f"harmonic must be 'rayleigh' or 'report', got {harmonic!r}")
         t0 = time.perf_counter()
@@ -109,6 +114,7 @@ class ImplicitDecomposer:
         self.harmonic_method = harmonic
         self.samples, self.max_samples, self.seed = samples, max_samples, seed
         self.backend = backend
+        self.lam, self.edge_shift = float(lam), float(edge_shift)
         V, T, values = band.V, band.T, band.values - band.level
         self.V, self.T, self.values = V, T, values
         k = len(T)
@@ -150,6 +156,95 @@ class ImplicitDecomposer:
         wV = sp.diags(1.0 / self.mass["M_V"])
         wF = sp.diags(np.repeat(1.0 / self.mass["M_Fi"], 3))
         return (D.T @ wV @ D + self.C_3.T @ wF @ self.C_3).tocsr()
+
+    # ---------------------------------------------------------------- extrapolators (2.3)
+    @cached_property
+    def _vertex_extrapolator(self):
+        """Sparse factor of :math:`N_V = A_V^T A_V = G^T M_T^* N G + \\lambda B_V^T B_V`."""
+        from dec.solvers import spd_factor
+
+        t = time.perf_counter()
+        Ms = sp.diags(self.mass["M_T_star"])
+        N = sp.eye(3 * len(self.T), format="csr") - self.Pi
+        BV = self.band.B_V
+        NV = (self.G.T @ Ms @ N @ self.G + self.lam * (BV.T @ BV)).tocsc()
+        fac = spd_factor(NV, self.backend)
+        self.timings["factor_Lambda_V"] = time.perf_counter() - t
+        return fac
+
+    def extrapolate_vertex(self, f0) -> np.ndarray:
+        r""":math:`\Lambda_V f^0 = \lambda (A_V^T A_V)^{-1} B_V^T f^0` (report 2.3.1).
+
+        One solve with the sparse factor of :math:`A_V^T A_V` made once. ``f0`` is
+        ``(|V^0|,)`` or a block of columns; returns band vertex values."""
+        f0 = np.asarray(f0, dtype=np.float64)
+        return self.lam * self._vertex_extrapolator.solve(self.band.B_V.T @ f0)
+
+    @cached_property
+    def _edge_extrapolator(self) -> dict:
+        r"""Sparse LU of the regularised KKT matrix of report 2.3.2 (see
+        :meth:`extrapolate_edge`)."""
+        import scipy.sparse.linalg as spla
+
+        t = time.perf_counter()
+        k = len(self.T)
+        n = self.normals
+        # orthonormal tangent frame per tet: the constraint rows along n vanish identically
+        # (both JG_C and M^-1 C_phi^T give tangential fields), so keep 2 rows per tet
+        a = np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
+        e1 = np.cross(n, a)
+        e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
+        e2 = np.cross(n, e1)
+        rows = np.repeat(np.arange(2 * k), 3)
+        cols = (3 * np.repeat(np.arange(k), 2)[:, None] + np.arange(3)).reshape(-1)
+        E = sp.csr_matrix((np.stack([e1, e2], axis=1).reshape(-1), (rows, cols)),
+                          shape=(2 * k, 3 * k))
+        JGC = iop.corner_rotated_gradient(self.V, self.T, n)
+        W = sp.diags(1.0 / self.mass["M_T"]) @ self.C_phi.T
+        BF = self.band.B_F
+        nF, e0 = W.shape[1], BF.shape[0]
+        A = sp.bmat([[E @ JGC, -(E @ W)], [BF, None]]).tocsr()
+        K = iop.continuity(self.faces, self.T)
+        LC = sp.block_diag([K.T @ sp.diags(self.mass["M_C"]) @ K,
+                            sp.csr_matrix((nF, nF))]).tocsr()
+        p, q = A.shape[1], A.shape[0]
+        scale = float(abs(LC).max())
+        reg = sp.block_diag([sp.csr_matrix((4 * k, 4 * k)),
+                             self.edge_shift * scale * sp.eye(nF),
+                             -self.edge_shift * scale * sp.eye(q)]).tocsc()
+        KKT = sp.bmat([[LC, A.T], [A, None]]).tocsc()
+        lu = spla.splu((KKT + reg).tocsc())
+        self.timings["factor_Lambda_F"] = time.perf_counter() - t
+        return {"KKT": KKT, "lu": lu, "p": p, "q": q, "k": k, "nF": nF, "e0": e0, "W": W}
+
+    def extrapolate_edge(self, g0, *, steps: int = 3) -> np.ndarray:
+        r""":math:`\Lambda_F g^0` (report 2.3.2): the face potential :math:`g^F` of the most
+        continuous corner potential :math:`g^C` (minimising :math:`|\sqrt{M_C} K g^C|`) with
+        :math:`JG_C g^C = M_T^{-1} C_\phi^T g^F` and :math:`B_F g^C = g^0`.
+
+        Solved as one sparse KKT system :math:`[[L_C, A_F^T], [A_F, 0]]` (never forming the
+        null-space basis ``R``), with the constraint rows of :math:`A_F` written in a tangent
+        frame (their normal components vanish identically). The report's :math:`\tilde K` is
+        singular on :math:`\ker C_\phi^T` (face potentials that produce no field) and the
+        multipliers can be undetermined; the factor is of the KKT matrix plus
+        ``edge_shift * |L_C|`` on the :math:`g^F` block and minus it on the multiplier block
+        (quasi-definite), followed by ``steps`` steps of iterative refinement against the
+        unshifted system. Only :math:`M_T^{-1} C_\phi^T g^F` is meaningful (``g^F`` itself is
+        defined up to :math:`\ker C_\phi^T`); the tests check that this output matches the
+        dense oracle and does not change with the shift.
+        """
+        ex = self._edge_extrapolator
+        g0 = np.asarray(g0, dtype=np.float64)
+        cols = g0.reshape(len(g0), -1)
+        rhs = np.zeros((ex["p"] + ex["q"], cols.shape[1]))
+        rhs[ex["p"] + 2 * ex["k"]:] = cols
+        x = np.zeros_like(rhs)
+        r = rhs.copy()
+        for _ in range(max(1, steps)):
+            x = x + ex["lu"].solve(r)
+            r = rhs - ex["KKT"] @ x
+        gF = x[4 * ex["k"]: ex["p"]]
+        return gF[:, 0] if g0.ndim == 1 else gF
 
     # ---------------------------------------------------------------- projections
     def _normal(self, x: np.ndarray) -> np.ndarray:
