@@ -217,9 +217,16 @@ class PSDSolver:
         self.last_steps = 0
         self.last_residual = 0.0
 
-    def solve(self, b) -> np.ndarray:
+    def solve(self, b, scale=None) -> np.ndarray:
+        """Solve for ``(n,)`` or ``(n, c)`` ``b``. The residual is measured relative to
+        ``max(|b|, scale)``: pass as ``scale`` the size ``b`` would have without cancellation
+        (e.g. ``| |G^T| |M v| |`` for ``b = G^T M v``), so that a right-hand side that is
+        zero up to round-off (a field already in the kernel) is not asked for digits it does
+        not have."""
         b = np.asarray(b, dtype=np.float64)
         nb = np.linalg.norm(b, axis=0)
+        if scale is not None:
+            nb = np.maximum(nb, np.asarray(scale, dtype=np.float64))
         x = np.zeros_like(b)
         r = b.copy()
         step = 0

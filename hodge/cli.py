@@ -6,9 +6,10 @@ Sub-commands:
   genus, closed / manifold / orientable, boundary loops, components of a triangle or tet mesh;
 * ``hodge decompose MESH [--field FILE.npy | --field-kind ...] [--seed N] [--out DIR] [--json]``:
   explicit Helmholtz-Hodge decomposition with its topology report;
-* ``hodge demo [--out DIR] [--json]``: the explicit decomposition of a built-in field on a
-  built-in torus, and the topology of a built-in thick torus shell of tets (it becomes the
-  implicit-torus decomposition when that lands).
+* ``hodge implicit --shape sphere|torus|genus2|wireframe [--resolution N] [--field-kind ...]
+  [--out DIR] [--json]``: implicit decomposition on the band around a level set;
+* ``hodge demo [--out DIR] [--json]``: the implicit decomposition on the torus level set and
+  the explicit one on a built-in torus mesh.
 
 Bad input (missing file, unreadable mesh, malformed cells) exits with status 2 and a one-line
 reason on stderr, never a traceback (``--traceback`` shows it for debugging).
@@ -170,25 +171,133 @@ def cmd_decompose(args) -> int:
     return 0 if ok else 1
 
 
+SHAPES = ("sphere", "torus", "genus2", "wireframe")
+
+
+def _implicit_field(dcp, kind: str, seed: int):
+    """A built-in tet field on the band of ``dcp`` (smooth potentials of the coordinates)."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    k = len(dcp.T)
+    X = dcp.V - dcp.V.mean(axis=0)
+    x, y, z = X.T
+    a = rng.standard_normal(3)
+    grad = (dcp.G_phi @ (a[0] * x * y + a[1] * z + a[2] * x ** 2)).reshape(k, 3)
+    rot = np.cross(dcp.normals, (dcp.G_phi @ (a[2] * y * z + a[0] * x)).reshape(k, 3))
+    H = dcp.harmonic_basis()
+    harm = np.tensordot(rng.standard_normal(len(H)), H, axes=1) if len(H) else 0 * grad
+    if kind == "random":
+        return rng.standard_normal((k, 3))
+    if kind == "gradient":
+        return grad
+    if kind == "rotated":
+        return rot
+    if kind == "harmonic":
+        if not len(H):
+            raise ValueError("the level set has genus 0: it has no harmonic fields")
+        return harm
+    s = np.sqrt(np.mean(grad ** 2))
+    hs = np.sqrt(np.mean(harm ** 2)) if len(H) else 1.0
+    return grad + rot + harm * (s / hs) + 0.3 * s * dcp.normals
+
+
+def _print_implicit(title: str, rep: dict) -> bool:
+    ok = rep["harmonic_dim"] == rep["expected_harmonic_dim"] and \
+        rep["band_betti"][:3] == rep["surface_betti"]
+    gap = rep["spectral_gap"]
+    rows = {
+        "band V / T": f"{rep['vertices']} / {rep['tets']}",
+        "level set V0 / F0": f"{rep['surface_vertices']} / {rep['surface_faces']}",
+        "Betti numbers band / level set (gudhi)": f"{rep['band_betti']} / {rep['surface_betti']}",
+        "genus": rep["genus"],
+        "harmonic dim: expected 2g / found":
+            f"{rep['expected_harmonic_dim']} / {rep['harmonic_dim']}  "
+            f"{'PASS' if ok else 'FAIL'}",
+        "dim ker H2; spectral gap l(2g+1)/l(2g)":
+            f"{rep['ker_H2_dim']}; {'inf' if gap == float('inf') else f'{gap:.2f}'}",
+        "orthogonality residual": f"{rep['orthogonality_residual']:.2e}",
+        "reconstruction residual": f"{rep['reconstruction_residual']:.2e}",
+        "part of v in ker H2 beyond 2g": f"{rep['kernel_remainder']:.2e}",
+        "tangential residual": f"{rep['tangential_residual']:.2e}",
+        "solver backend": rep["backend"],
+    }
+    _print_table(title, rows)
+    print("  time per stage (s): " + ", ".join(f"{k} {v:.3f}"
+                                              for k, v in rep["timings"].items()))
+    return ok
+
+
+def _run_implicit(shape: str, resolution, kind: str, seed: int, out_dir):
+    from hodge.implicit import ImplicitDecomposer
+    from meshing import shapes as S
+    from meshing import tet_band
+
+    if shape not in SHAPES:
+        raise ValueError(f"unknown shape {shape!r}; choose one of {', '.join(SHAPES)}")
+    kwargs = {} if resolution is None else {"resolution": resolution}
+    band = tet_band(getattr(S, shape)(), **kwargs)
+    dcp = ImplicitDecomposer(band)
+    v = _implicit_field(dcp, kind, seed)
+    res = dcp.decompose(v)
+    rep = dict(res.report)
+    rep.update({"shape": shape, "field": kind, "band_timings": dict(band.timings)})
+    if out_dir:
+        rep["written"] = _write_implicit(out_dir, band, res, v)
+    return rep
+
+
+def _write_implicit(out_dir, band, res, v) -> list[str]:
+    from pathlib import Path
+
+    import numpy as np
+
+    from meshing.io import write_mesh
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    parts = {"input": v, "normal": res.normal, "curl_free": res.curl_free,
+             "div_free": res.div_free, "harmonic": res.harmonic, "remainder": res.remainder}
+    np.savez(out / "implicit.npz", V=band.V, T=band.T, values=band.values, **parts)
+    write_mesh(out / "implicit_band.vtu", band.V, band.T, cell_data=parts)
+    write_mesh(out / "implicit_surface.vtu", band.V0, band.F0,
+               cell_data={k: res.surface[k] for k in ("curl_free", "div_free", "harmonic")})
+    return [str(out / n) for n in ("implicit.npz", "implicit_band.vtu",
+                                   "implicit_surface.vtu")]
+
+
+def cmd_implicit(args) -> int:
+    rep = _run_implicit(args.shape, args.resolution, args.field_kind, args.seed, args.out)
+    if args.json:
+        print(json.dumps(rep))
+        return 0
+    ok = _print_implicit(f"implicit Helmholtz-Hodge decomposition, {args.shape} level set", rep)
+    for path in rep.get("written", []):
+        print(f"  wrote {path}")
+    return 0 if ok else 1
+
+
 def cmd_demo(args) -> int:
     from dec import primitives as P
     from hodge import Decomposer
 
+    imp = _run_implicit("torus", None, "mixed", args.seed, args.out)
     V, F = P.torus(n_major=64, n_minor=32)
     dcp = Decomposer(V, F)
     v = _make_field(dcp, "mixed", args.seed)
     res = dcp.decompose(v)
     rep = _decomposition_report(res, {"mesh": "built-in torus (R=1, r=0.4, 64 x 32)",
                                       "field": "mixed"})
-    shell = _topology_report(*P.thick_torus())
     if args.out:
         rep["written"] = _write_parts(args.out, dcp.V, dcp.F, res, v)
     if args.json:
-        print(json.dumps({"explicit_torus": rep, "thick_torus_shell": shell}))
+        print(json.dumps({"implicit_torus": imp, "explicit_torus": rep}))
         return 0
-    ok = _print_decomposition("explicit Helmholtz-Hodge decomposition, built-in torus", rep)
-    _print_table("topology of the built-in thick torus shell (tets)", shell)
-    for path in rep.get("written", []):
+    ok = _print_implicit("implicit Helmholtz-Hodge decomposition, torus level set "
+                         "(default band)", imp)
+    ok &= _print_decomposition("explicit Helmholtz-Hodge decomposition, built-in torus mesh",
+                               rep)
+    for path in imp.get("written", []) + rep.get("written", []):
         print(f"  wrote {path}")
     return 0 if ok else 1
 
@@ -221,10 +330,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="write the parts (npz and vtu) to DIR")
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
     p.set_defaults(func=cmd_decompose)
-    p = sub.add_parser("demo", help="decompose a built-in field on a built-in torus",
-                       description="Explicit decomposition of a mixed field on a built-in "
-                                   "torus with its topology report, and the topology of a "
-                                   "built-in thick torus shell of tets.")
+    p = sub.add_parser("implicit", help="implicit Helmholtz-Hodge decomposition on a level "
+                                        "set (tetrahedral band)",
+                       description="Decompose a tet field on the band around a built-in "
+                                   "level set into normal, curl-free, divergence-free and "
+                                   "harmonic parts (report Section 2), with the band/level-set "
+                                   "topology check and the spectral gap of the harmonic space.")
+    p.add_argument("--shape", choices=SHAPES, default="torus", help="built-in shape "
+                   "(default torus)")
+    p.add_argument("--resolution", type=int, help="cubes along the longest side (default: "
+                   "the shape's own)")
+    p.add_argument("--field-kind", choices=FIELD_KINDS, default="mixed",
+                   help="built-in field (default: mixed)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--out", metavar="DIR", help="write the parts (npz and vtu) to DIR")
+    p.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    p.set_defaults(func=cmd_implicit)
+    p = sub.add_parser("demo", help="implicit and explicit decompositions on built-in tori",
+                       description="Implicit decomposition of a mixed field on the default "
+                                   "band of the torus level set, then the explicit one on a "
+                                   "built-in torus mesh, with their topology reports.")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--out", metavar="DIR", help="write the parts (npz and vtu) to DIR")
     p.add_argument("--json", action="store_true", help="print one JSON object")

@@ -278,8 +278,11 @@ class Decomposer:
             "harmonic_dim": int(len(H)),
             "orthogonality_residual": max(ortho.values()),
             "orthogonality": ortho,
-            "reconstruction_residual": float(np.linalg.norm(x - gf - jg - h)
-                                             / max(np.linalg.norm(x), 1e-300)),
+            # h is the remainder v - G f - JG g; the sum is checked with the harmonic part
+            # computed independently, as the projection onto the 2g-dimensional basis
+            "reconstruction_residual": float(np.linalg.norm(
+                x - gf - jg - (H.T @ coeffs if len(H) else 0.0))
+                / max(np.linalg.norm(x), 1e-300)),
             "harmonic_residual": float(np.sqrt(off_span @ (M @ off_span))) / den,
             "harmonic_coefficients": coeffs.tolist(),
             "normal_component": normal_rel,

@@ -254,11 +254,14 @@ class ImplicitDecomposer:
 
     def _grad(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         MT = self.mass["M_T"]
-        f = self._solve_grad.solve(self.G_phi.T @ (MT[:, None] * x if x.ndim == 2 else MT * x))
+        Mx = MT[:, None] * x if x.ndim == 2 else MT * x
+        scale = np.linalg.norm(abs(self.G_phi).T @ np.abs(Mx), axis=0)
+        f = self._solve_grad.solve(self.G_phi.T @ Mx, scale=scale)
         return self.G_phi @ f, f
 
     def _rot(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        g = self._solve_rot.solve(self.C_phi @ x)
+        g = self._solve_rot.solve(self.C_phi @ x,
+                                  scale=np.linalg.norm(abs(self.C_phi) @ np.abs(x), axis=0))
         w = (self.C_phi.T @ g) / (self.mass["M_T"] if x.ndim == 1 else
                                   self.mass["M_T"][:, None])
         return w, g
@@ -374,8 +377,10 @@ class ImplicitDecomposer:
             "rayleigh_quotients": kern["evals"][: 2 * self.genus + 2].tolist(),
             "harmonic_method": self.harmonic_method,
             "orthogonality_residual": max(ortho.values()), "orthogonality": ortho,
-            "reconstruction_residual": float(np.linalg.norm(
-                x - nrm - cf - df - h - rem) / max(np.linalg.norm(x), 1e-300)),
+            # |v - (normal + curl-free + div-free + harmonic)| / |v|: the part of v in ker H2
+            # beyond the 2g harmonic fields (zero when dim ker H2 = 2g)
+            "reconstruction_residual": float(np.linalg.norm(x - nrm - cf - df - h)
+                                             / max(np.linalg.norm(x), 1e-300)),
             "kernel_remainder": float(np.sqrt(self._inner(rem, rem))) / nv,
             "tangential_residual": tangential,
             "refinement_steps": {"grad": self._solve_grad.last_steps,

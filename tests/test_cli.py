@@ -117,13 +117,16 @@ def test_console_script_and_demo(tmp_path):
     tor = rep["explicit_torus"]
     assert tor["betti"] == [1, 2, 1] and tor["harmonic_dim"] == tor["expected_harmonic_dim"] == 2
     assert tor["orthogonality_residual"] < 1e-10 and tor["reconstruction_residual"] < 1e-12
-    assert rep["thick_torus_shell"]["betti"] == [1, 2, 1, 0]
+    imp = rep["implicit_torus"]
+    assert imp["band_betti"] == [1, 2, 1, 0] and imp["surface_betti"] == [1, 2, 1]
+    assert imp["harmonic_dim"] == imp["expected_harmonic_dim"] == 2
     assert (tmp_path / "decomposition.vtu").exists()
+    assert (tmp_path / "implicit_band.vtu").exists()
     res = subprocess.run([*cmd, "demo"], capture_output=True, text=True, timeout=300)
     assert res.returncode == 0 and "PASS" in res.stdout
     res = subprocess.run([*cmd, "--help"], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0 and "topology" in res.stdout and "decompose" in res.stdout
-    for sub in ("topology", "decompose", "demo"):
+    for sub in ("topology", "decompose", "implicit", "demo"):
         res = subprocess.run([*cmd, sub, "--help"], capture_output=True, text=True, timeout=60)
         assert res.returncode == 0 and "usage" in res.stdout
 
@@ -193,4 +196,36 @@ def test_decompose_wrong_field_shape_exit_2(tmp_path, capsys):
     write_mesh(tmp_path / "s.off", V, F)
     capsys.readouterr()
     assert main(["decompose", str(tmp_path / "s.off"), "--field-kind", "harmonic"]) == 2
+    assert "genus 0" in capsys.readouterr().err
+
+
+IMPLICIT_KEYS = DECOMPOSE_KEYS | {"tets", "band_betti", "surface_betti", "spectral_gap"}
+
+
+@pytest.mark.parametrize("shape, genus", [("sphere", 0), ("torus", 1), ("genus2", 2)])
+def test_implicit_json(capsys, shape, genus):
+    rep = run_json(capsys, "implicit", "--shape", shape, "--json")
+    assert IMPLICIT_KEYS <= set(rep)
+    assert rep["genus"] == genus and rep["harmonic_dim"] == 2 * genus
+    assert rep["band_betti"] == [1, 2 * genus, 1, 0]
+    assert rep["orthogonality_residual"] < 1e-10
+    assert rep["spectral_gap"] > 3
+
+
+def test_implicit_table_and_out(tmp_path, capsys):
+    import meshio
+
+    assert main(["implicit", "--shape", "torus", "--field-kind", "harmonic",
+                 "--out", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "PASS" in out and "spectral gap" in out
+    m = meshio.read(tmp_path / "implicit_band.vtu")
+    assert {"normal", "curl_free", "div_free", "harmonic"} <= set(m.cell_data)
+
+
+def test_implicit_bad_input_exit_2(capsys):
+    assert main(["implicit", "--shape", "wireframe", "--resolution", "10"]) == 2
+    err = capsys.readouterr().err
+    assert "Betti" in err and len(err.strip().splitlines()) == 1
+    assert main(["implicit", "--shape", "sphere", "--field-kind", "harmonic"]) == 2
     assert "genus 0" in capsys.readouterr().err
