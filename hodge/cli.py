@@ -136,7 +136,13 @@ def _write_parts(out_dir, V, F, res, v) -> list[str]:
              "harmonic": res.harmonic}
     np.savez(out / "decomposition.npz", V=V, F=F, f=res.f, g=res.g, **parts)
     write_mesh(out / "decomposition.vtu", V, F, cell_data=parts)
-    return [str(out / "decomposition.npz"), str(out / "decomposition.vtu")]
+    from hodge.pictures import plot_parts
+
+    png = plot_parts(V, F, {"input (tangential part)": res.curl_free + res.div_free +
+                            res.harmonic, "curl-free": res.curl_free,
+                            "divergence-free": res.div_free, "harmonic": res.harmonic},
+                     out / "decomposition.png", title="explicit Helmholtz-Hodge decomposition")
+    return [str(out / "decomposition.npz"), str(out / "decomposition.vtu"), png]
 
 
 def cmd_decompose(args) -> int:
@@ -262,8 +268,18 @@ def _write_implicit(out_dir, band, res, v) -> list[str]:
     write_mesh(out / "implicit_band.vtu", band.V, band.T, cell_data=parts)
     write_mesh(out / "implicit_surface.vtu", band.V0, band.F0,
                cell_data={k: res.surface[k] for k in ("curl_free", "div_free", "harmonic")})
+    from hodge.pictures import plot_parts
+
+    ft = band.surface.face_tet
+    tangential = (res.curl_free + res.div_free + res.harmonic + res.remainder)[ft]
+    png = plot_parts(band.V0, band.F0, {"input (tangential part)": tangential,
+                                        "curl-free": res.surface["curl_free"],
+                                        "divergence-free": res.surface["div_free"],
+                                        "harmonic": res.surface["harmonic"]},
+                     out / "implicit.png",
+                     title="implicit Helmholtz-Hodge decomposition (restricted to M0)")
     return [str(out / n) for n in ("implicit.npz", "implicit_band.vtu",
-                                   "implicit_surface.vtu")]
+                                   "implicit_surface.vtu")] + [png]
 
 
 def cmd_implicit(args) -> int:
@@ -281,6 +297,8 @@ def cmd_demo(args) -> int:
     from dec import primitives as P
     from hodge import Decomposer
 
+    if args.out is None:
+        args.out = "hodge-demo"
     imp = _run_implicit("torus", None, "mixed", args.seed, args.out)
     V, F = P.torus(n_major=64, n_minor=32)
     dcp = Decomposer(V, F)
@@ -327,7 +345,8 @@ def build_parser() -> argparse.ArgumentParser:
     src.add_argument("--field-kind", choices=FIELD_KINDS, default="random",
                      help="built-in field (default: random)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--out", metavar="DIR", help="write the parts (npz and vtu) to DIR")
+    p.add_argument("--out", metavar="DIR",
+                   help="write the parts (npz, vtu) and a picture (png) to DIR")
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
     p.set_defaults(func=cmd_decompose)
     p = sub.add_parser("implicit", help="implicit Helmholtz-Hodge decomposition on a level "
@@ -343,7 +362,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--field-kind", choices=FIELD_KINDS, default="mixed",
                    help="built-in field (default: mixed)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--out", metavar="DIR", help="write the parts (npz and vtu) to DIR")
+    p.add_argument("--out", metavar="DIR",
+                   help="write the parts (npz, vtu) and a picture (png) to DIR")
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
     p.set_defaults(func=cmd_implicit)
     p = sub.add_parser("demo", help="implicit and explicit decompositions on built-in tori",
@@ -351,7 +371,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "band of the torus level set, then the explicit one on a "
                                    "built-in torus mesh, with their topology reports.")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--out", metavar="DIR", help="write the parts (npz and vtu) to DIR")
+    p.add_argument("--out", metavar="DIR", help="write the parts (npz, vtu) and pictures (png) "
+                   "to DIR (default: ./hodge-demo)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_demo)
     return parser

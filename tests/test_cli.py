@@ -122,8 +122,12 @@ def test_console_script_and_demo(tmp_path):
     assert imp["harmonic_dim"] == imp["expected_harmonic_dim"] == 2
     assert (tmp_path / "decomposition.vtu").exists()
     assert (tmp_path / "implicit_band.vtu").exists()
-    res = subprocess.run([*cmd, "demo"], capture_output=True, text=True, timeout=300)
-    assert res.returncode == 0 and "PASS" in res.stdout
+    for png in ("decomposition.png", "implicit.png"):        # pictures of the parts
+        data = (tmp_path / png).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 50_000
+    res = subprocess.run([*cmd, "demo", "--out", str(tmp_path / "d2")], capture_output=True,
+                         text=True, timeout=300)
+    assert res.returncode == 0 and "PASS" in res.stdout and "implicit.png" in res.stdout
     res = subprocess.run([*cmd, "--help"], capture_output=True, text=True, timeout=60)
     assert res.returncode == 0 and "topology" in res.stdout and "decompose" in res.stdout
     for sub in ("topology", "decompose", "implicit", "demo"):
