@@ -65,3 +65,37 @@ def as_values(a, name: str, rows: int) -> np.ndarray:
         raise ValueError(f"{name} contains NaN or inf")
     out.setflags(write=False)
     return out
+
+
+def as_int(name: str, value, lo: int, hi: int | None = None, *, why: str = "") -> int:
+    """Return ``value`` as a Python int in ``[lo, hi]`` (``hi`` None: no upper bound)."""
+    import operator
+
+    if isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be an integer, got bool {value!r}")
+    try:
+        out = operator.index(value)
+    except TypeError:
+        raise ValueError(f"{name} must be an integer, got {type(value).__name__} "
+                         f"{value!r}") from None
+    if out < lo or (hi is not None and out > hi):
+        rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
+        extra = f" ({why})" if why else ""
+        raise ValueError(f"{name} must be an integer {rng}{extra}, got {out}")
+    return out
+
+
+def as_real(name: str, value, *, positive: bool = False, allow_zero: bool = False) -> float:
+    """Return ``value`` as a finite float (``> 0``, or ``>= 0`` with ``allow_zero``, when
+    ``positive``)."""
+    if isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be a real number, got bool {value!r}")
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a real number, got {value!r}") from None
+    if not np.isfinite(out):
+        raise ValueError(f"{name} must be finite, got {value!r}")
+    if positive and (out < 0 or (out == 0 and not allow_zero)):
+        raise ValueError(f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {value!r}")
+    return out

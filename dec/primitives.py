@@ -15,9 +15,9 @@ simplices would share a vertex set, and a ``ValueError`` is raised.
 
 from __future__ import annotations
 
-import operator
-
 import numpy as np
+
+from dec._validate import as_int, as_real
 
 __all__ = [
     "genus_surface",
@@ -44,31 +44,13 @@ _PERM_SIGNS = np.array([1, -1, -1, 1, 1, -1])
 
 
 def _int_arg(name: str, value, minimum: int, why: str = "") -> int:
-    """Return ``value`` as a Python int, checking that it is an integer >= ``minimum``."""
-    if isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name} must be an integer, got bool {value!r}")
-    try:
-        out = operator.index(value)
-    except TypeError:
-        raise ValueError(f"{name} must be an integer, got {type(value).__name__} "
-                         f"{value!r}") from None
-    if out < minimum:
-        extra = f" ({why})" if why else ""
-        raise ValueError(f"{name} must be >= {minimum}{extra}, got {out}")
-    return out
+    """``value`` as an int >= ``minimum`` (see :func:`dec._validate.as_int`)."""
+    return as_int(name, value, minimum, why=why)
 
 
 def _pos_arg(name: str, value) -> float:
-    """Return ``value`` as a float, checking that it is finite and > 0."""
-    if isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name} must be a real number, got bool {value!r}")
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {value!r}") from None
-    if not np.isfinite(out) or out <= 0.0:
-        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-    return out
+    """``value`` as a finite float > 0."""
+    return as_real(name, value, positive=True)
 
 
 _PERIODIC = "a periodic direction needs at least 3 cells to be a simplicial complex"

@@ -68,14 +68,13 @@ check that both agree.
 
 from __future__ import annotations
 
-import operator
 import time
 from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 
-from dec._validate import as_index_array, as_points
+from dec._validate import as_index_array, as_int, as_points, as_real
 from dec.complex import SimplicialComplex
 from dec.errors import TopologyError
 from dec.primitives import kuhn_grid
@@ -97,32 +96,8 @@ _SLAB = 1 << 20          # grid points evaluated per call of phi
 
 
 # =============================================================================== helpers
-def _int_arg(name: str, value, lo: int, hi: int | None = None) -> int:
-    if isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name} must be an integer, got bool {value!r}")
-    try:
-        out = operator.index(value)
-    except TypeError:
-        raise ValueError(f"{name} must be an integer, got {type(value).__name__} "
-                         f"{value!r}") from None
-    if out < lo or (hi is not None and out > hi):
-        rng = f">= {lo}" if hi is None else f"in [{lo}, {hi}]"
-        raise ValueError(f"{name} must be an integer {rng}, got {out}")
-    return out
-
-
-def _real_arg(name: str, value, *, positive: bool = False, allow_zero: bool = False) -> float:
-    if isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name} must be a real number, got bool {value!r}")
-    try:
-        out = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a real number, got {value!r}") from None
-    if not np.isfinite(out):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    if positive and (out < 0 or (out == 0 and not allow_zero)):
-        raise ValueError(f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {value!r}")
-    return out
+_int_arg = as_int
+_real_arg = as_real
 
 
 def _snap_arg(snap) -> float:

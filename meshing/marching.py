@@ -45,7 +45,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 import scipy.sparse as sp
 
-from dec._validate import as_index_array, as_points
+from dec._validate import as_index_array, as_points, as_real
 
 __all__ = ["LevelSetMesh", "marching_tets"]
 
@@ -235,15 +235,7 @@ def _check_inputs(V, T, values, level):
         raise ValueError(f"values has {int(bad.sum())} NaN/inf entr"
                          f"{'y' if bad.sum() == 1 else 'ies'}; first at vertex {i} "
                          f"(value {vals[i]}); values must be finite")
-    if isinstance(level, (bool, np.bool_)):
-        raise ValueError(f"level must be a real number, got bool {level!r}")
-    try:
-        lev = float(level)
-    except (TypeError, ValueError):
-        raise ValueError(f"level must be a real number, got {level!r}") from None
-    if not np.isfinite(lev):
-        raise ValueError(f"level must be finite, got {level!r}")
-    return Vc, Tc, vals, lev
+    return Vc, Tc, vals, as_real("level", level)
 
 
 # --------------------------------------------------------------------------- main
