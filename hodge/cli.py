@@ -62,37 +62,44 @@ def cmd_topology(args) -> int:
 FIELD_KINDS = ("random", "gradient", "rotated", "harmonic", "mixed")
 
 
-def _make_field(dcp, kind: str, seed: int):
-    """A built-in face field on the mesh of ``dcp``: smooth potentials of the coordinates."""
+def _built_in_field(kind: str, seed: int, points, grad_op, normals, basis, *,
+                    normal_share: float = 0.0):
+    """A built-in field: smooth potentials of the vertex coordinates ``points`` turned into
+    cell vectors by ``grad_op`` (gradient, and its rotation ``n x``), a random combination of
+    the harmonic ``basis``, a random tangent field, or their sum (``mixed``, plus
+    ``normal_share`` times a normal field)."""
     import numpy as np
 
-    from hodge import operators as ops
-
     rng = np.random.default_rng(seed)
-    V, F = dcp.V, dcp.F
-    n = ops.face_normals(V, F)
-    x, y, z = (V - V.mean(axis=0)).T
+    m = len(normals)
+    x, y, z = (points - points.mean(axis=0)).T
     a = rng.standard_normal(3)
-    f = a[0] * x * y + a[1] * z + a[2] * x ** 2             # smooth vertex potentials
-    g = a[2] * y * z + a[0] * x - a[1] * z ** 2
-    grad = (dcp.G_V @ f).reshape(-1, 3)
-    rot = np.cross(n, (dcp.G_V @ g).reshape(-1, 3))
-    H = dcp.harmonic_basis()
-    harm = np.tensordot(rng.standard_normal(len(H)), H, axes=1) if len(H) else 0 * grad
+    grad = (grad_op @ (a[0] * x * y + a[1] * z + a[2] * x ** 2)).reshape(m, 3)
+    rot = np.cross(normals, (grad_op @ (a[2] * y * z + a[0] * x - a[1] * z ** 2)).reshape(m, 3))
+    harm = np.tensordot(rng.standard_normal(len(basis)), basis, axes=1) if len(basis) \
+        else 0 * grad
     if kind == "random":
-        v = rng.standard_normal((len(F), 3))
-        return v - np.einsum("ij,ij->i", v, n)[:, None] * n
+        v = rng.standard_normal((m, 3))
+        return v - np.einsum("ij,ij->i", v, normals)[:, None] * normals
     if kind == "gradient":
         return grad
     if kind == "rotated":
         return rot
     if kind == "harmonic":
-        if not len(H):
-            raise ValueError("the mesh has genus 0: it has no harmonic fields")
+        if not len(basis):
+            raise ValueError("the surface has genus 0: it has no harmonic fields")
         return harm
     scale = np.sqrt(np.mean(grad ** 2))
-    hs = np.sqrt(np.mean(harm ** 2)) if len(H) else 1.0
-    return grad + rot + harm * (scale / hs)
+    hs = np.sqrt(np.mean(harm ** 2)) if len(basis) else 1.0
+    return grad + rot + harm * (scale / hs) + normal_share * scale * normals
+
+
+def _make_field(dcp, kind: str, seed: int):
+    """A built-in face field on the mesh of an explicit :class:`hodge.Decomposer`."""
+    from hodge import operators as ops
+
+    return _built_in_field(kind, seed, dcp.V, dcp.G_V, ops.face_normals(dcp.V, dcp.F),
+                           dcp.harmonic_basis())
 
 
 def _decomposition_report(res, extra: dict | None = None) -> dict:
@@ -181,31 +188,14 @@ SHAPES = ("sphere", "torus", "genus2", "wireframe")
 
 
 def _implicit_field(dcp, kind: str, seed: int):
-    """A built-in tet field on the band of ``dcp`` (smooth potentials of the coordinates)."""
+    """A built-in tet field on the band of an :class:`hodge.ImplicitDecomposer` (``random``
+    is an ambient field, normal part included)."""
     import numpy as np
 
-    rng = np.random.default_rng(seed)
-    k = len(dcp.T)
-    X = dcp.V - dcp.V.mean(axis=0)
-    x, y, z = X.T
-    a = rng.standard_normal(3)
-    grad = (dcp.G_phi @ (a[0] * x * y + a[1] * z + a[2] * x ** 2)).reshape(k, 3)
-    rot = np.cross(dcp.normals, (dcp.G_phi @ (a[2] * y * z + a[0] * x)).reshape(k, 3))
-    H = dcp.harmonic_basis()
-    harm = np.tensordot(rng.standard_normal(len(H)), H, axes=1) if len(H) else 0 * grad
     if kind == "random":
-        return rng.standard_normal((k, 3))
-    if kind == "gradient":
-        return grad
-    if kind == "rotated":
-        return rot
-    if kind == "harmonic":
-        if not len(H):
-            raise ValueError("the level set has genus 0: it has no harmonic fields")
-        return harm
-    s = np.sqrt(np.mean(grad ** 2))
-    hs = np.sqrt(np.mean(harm ** 2)) if len(H) else 1.0
-    return grad + rot + harm * (s / hs) + 0.3 * s * dcp.normals
+        return np.random.default_rng(seed).standard_normal((len(dcp.T), 3))
+    return _built_in_field(kind, seed, dcp.V, dcp.G_phi, dcp.normals, dcp.harmonic_basis(),
+                           normal_share=0.3)
 
 
 def _print_implicit(title: str, rep: dict) -> bool:
