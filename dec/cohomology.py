@@ -55,7 +55,7 @@ The equation of each root triangle is implied by the others on an orientable com
 consistently signed sum of all equations of a component is zero), and is verified.
 
 Method ``"general"`` (any complex: surfaces with boundary, non-orientable, tet meshes, ...)
-------------------------------------------------------------------------------------------
+-------------------------------------------------------------------------------------------
 Filter the 2-skeleton as vertices (0), edges of :math:`T` (1), the other edges :math:`N` (2),
 triangles (3) and run gudhi's persistence over :math:`\mathbb{Z}/p` (``prime``, default
 :data:`LARGE_PRIME` = 3001; gudhi accepts primes up to 46337 but its set-up time grows like

@@ -9,18 +9,18 @@ The implicit Helmholtz-Hodge method needs :math:`\nabla\phi \neq 0` on the level
 :math:`S_0`, **not** an exact signed distance. Which built-ins are exact signed distance
 functions (``exact_sdf=True``: :math:`|\nabla\phi| = 1` wherever it is differentiable):
 
-==================  ==========  =====================================================
-shape               exact SDF   gradient
-==================  ==========  =====================================================
-:func:`sphere`      yes         analytic
-:func:`torus`       yes         analytic
-:func:`genus2`      no          analytic (smooth union of two tori)
-:func:`wireframe`   no          analytic (product of two distance functions)
-:func:`mesh_sdf`    yes (mesh)  from libigl's closest points
-:func:`from_grid`   no          analytic derivative of the trilinear interpolant
-:func:`offset`      no          that of the shape
-:func:`smooth_union` no         analytic if both shapes have one
-==================  ==========  =====================================================
+====================  ==========  =====================================================
+shape                 exact SDF   gradient
+====================  ==========  =====================================================
+:func:`sphere`        yes         analytic
+:func:`torus`         yes         analytic
+:func:`genus2`        no          analytic (smooth union of two tori)
+:func:`wireframe`     no          analytic (product of two distance functions)
+:func:`mesh_sdf`      yes (mesh)  from libigl's closest points
+:func:`from_grid`     no          analytic derivative of the trilinear interpolant
+:func:`offset`        no          that of the shape
+:func:`smooth_union`  no          analytic if both shapes have one
+====================  ==========  =====================================================
 
 A shape may also carry a Lipschitz bound (:attr:`Shape.lipschitz`: 1 for the exact SDFs and
 the smooth union of two of them, a local bound for the wireframe, a global one for sampled
