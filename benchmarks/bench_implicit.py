@@ -22,7 +22,9 @@ resolutions (and, for the smallest torus, shifts of the default box by a fractio
 no default torus band passes below 1008 tets (resolution 11, box shifted by half a cell in x
 and y; resolutions <= 13 fail on the default box), and no wireframe band passes below 2988 tets
 (resolution 12; 14 and 16 fail, everything from 17 on passes), so the wireframe has no 1e3
-row. If a listed resolution no longer passes, the next ones are tried.
+row. If a listed resolution no longer passes, the next ones are tried. Hence ``--ref-max``
+defaults to 1100: the torus's smallest band only (the dense oracle takes about 5 min and 3.5 GB
+there on 2 cores); 0 skips the reference.
 
 Usage: ``python benchmarks/bench_implicit.py [--max 1e5] [--ref-max 1100]
 [--shapes torus wireframe] [--json]``
@@ -33,6 +35,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import resource
 import subprocess
 import sys
@@ -42,7 +45,7 @@ import time
 CASES = {
     "torus": {1e3: (11, (0.5, 0.5, 0.0)), 3e3: (19, None), 1e4: (34, None),
               3e4: (60, None), 1e5: (107, None), 3e5: (186, None)},
-    "wireframe": {3e3: (12, None), 1e4: (22, None), 3e4: (39, None), 1e5: (70, None),
+    "wireframe": {3e3: (12, None), 1e4: (22, None), 3e4: (39, None), 1e5: (71, None),
                   3e5: (122, None)},
 }
 TARGETS = (1e3, 3e3, 1e4, 3e4, 1e5, 3e5)
@@ -212,6 +215,7 @@ def main(argv=None) -> int:
         print(json.dumps(run_reference(args.ref_case[0], float(args.ref_case[1]))))
         return 0
 
+    load0 = os.getloadavg()[0]
     rows, refs, failures = [], [], []
     for shape in args.shapes:
         for target in TARGETS:
@@ -242,9 +246,13 @@ def main(argv=None) -> int:
         fits[shape] = {key: _slopes(rs, key) for key in
                        ("total_s", "decomposition_s", "harmonic_space_s", "peak_MB")
                        if rs}
+    load = (load0, os.getloadavg()[0])
+    threads = {k: os.environ[k] for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")
+               if k in os.environ}
     if args.json:
         print(json.dumps({"rows": rows, "reference": refs, "exponents": fits,
-                          "notes": failures}, indent=1))
+                          "notes": failures, "load_average": load, "cpus": os.cpu_count(),
+                          "threads": threads}, indent=1))
         return 0
 
     head = (f"{'shape':<10}{'res':>5}{'tets':>8}{'band':>7}{'ops':>6}{'fgrad':>6}{'frot':>6}"
@@ -289,13 +297,17 @@ def main(argv=None) -> int:
     big = [r for r in rows if r["shape"] == "wireframe" and r["tets"] >= 1e5]
     if big:
         r = big[0]
-        slope = fits["wireframe"]["total_s"][1]
+        known = [x for x in fits["wireframe"]["total_s"] if x is not None]
+        slope = max(known) if known else None         # the worse of the two fits
         ok = r["total_s"] < 60 and r["peak_MB"] < 4096 and (slope is None or slope <= 1.3)
         print(f"target (wireframe >= 1e5 tets, < 60 s, < 4 GB, <= n^1.3): {r['tets']} tets, "
-              f"{r['total_s']:.1f} s, {r['peak_MB']:.0f} MB, n^{_fmt_slope(slope)}: "
-              f"{'met' if ok else 'NOT met'}")
+              f"{r['total_s']:.1f} s, {r['peak_MB']:.0f} MB, n^{_fmt_slope(slope)} (worse "
+              f"fit): {'met' if ok else 'NOT met'}")
     for note in failures:
         print(f"note: {note}")
+    print(f"{os.cpu_count()} cpus, 1-min load average {load[0]:.1f} at the start, "
+          f"{load[1]:.1f} at the end (other processes distort the timings); "
+          f"thread settings: {threads or 'defaults'}")
     return 0
 
 

@@ -98,11 +98,16 @@ class ImplicitDecomposer:
         The weight :math:`\\lambda` of the level-set term in :math:`\\Lambda_V` (report 2.3.1).
     edge_shift : float, default 1e-10
         Relative shift of the KKT factor behind :meth:`extrapolate_edge`.
+    metric : {"volume", "surface"}, default "volume"
+        Inner product of the projections: the report's :math:`M_T` (tet volumes), or the
+        level-set area in each tet (a quadrature of :math:`\\int_{S_0}`), which converges
+        under refinement where the volume metric does not (docs/implicit.md).
     """
 
     def __init__(self, band, *, harmonic: str = "rayleigh", samples: int | None = None,
                  max_samples: int = 400, seed: int = 0, backend: str | None = None,
-                 lam: float = 1.0, edge_shift: float = 1e-10) -> None:
+                 lam: float = 1.0, edge_shift: float = 1e-10,
+                 metric: str = "volume") -> None:
         if harmonic not in ("rayleigh", "report"):
             raise ValueError(f"harmonic must be 'rayleigh' or 'report', got {harmonic!r}")
         t0 = time.perf_counter()
@@ -128,13 +133,37 @@ class ImplicitDecomposer:
         self.C_phi, self.tau = iop.tangential_curl(self.faces, V, values, k)
         self.C_3 = iop.curl_3d(self.faces, k)
         self.perp = iop.normal_operator(self.normals)
+        self.metric = metric
+        self.M = self._metric_weights(metric)
         self.timings = {"operators": time.perf_counter() - t0}
+
+    def _metric_weights(self, metric: str) -> np.ndarray:
+        r"""Diagonal (``3|T|``) of the inner product of the decomposition: ``"volume"`` is the
+        report's :math:`M_T` (tet volumes); ``"surface"`` weights each tet by the area of the
+        level-set mesh :math:`\mathcal{M}^0` inside it, a quadrature of the surface
+        :math:`L^2` product :math:`\int_{S_0} u \cdot v` (tets without level-set area are
+        refused)."""
+        if metric == "volume":
+            return self.mass["M_T"]
+        if metric != "surface":
+            raise ValueError(f"metric must be 'volume' or 'surface', got {metric!r}")
+        surf = self.band.surface
+        V0, F0 = surf.V0, surf.F0
+        area = 0.5 * np.linalg.norm(np.cross(V0[F0[:, 1]] - V0[F0[:, 0]],
+                                             V0[F0[:, 2]] - V0[F0[:, 0]]), axis=1)
+        w = np.bincount(surf.face_tet, weights=area, minlength=len(self.T))
+        empty = np.nonzero(w <= 1e-12 * w.max())[0]
+        if empty.size:
+            raise ValueError(f"metric='surface' needs level-set area in every tet; {empty.size} "
+                             "tet(s) have none (use the crossing-tet band of tet_band, or "
+                             "metric='volume')")
+        return np.repeat(w, 3)
 
     # ---------------------------------------------------------------- solvers (factor once)
     @cached_property
     def _solve_grad(self) -> PSDSolver:
         t = time.perf_counter()
-        MT = sp.diags(self.mass["M_T"])
+        MT = sp.diags(self.M)
         s = PSDSolver((self.G_phi.T @ MT @ self.G_phi).tocsc(), backend=self.backend)
         self.timings["factor_grad"] = time.perf_counter() - t
         return s
@@ -142,7 +171,7 @@ class ImplicitDecomposer:
     @cached_property
     def _solve_rot(self) -> PSDSolver:
         t = time.perf_counter()
-        inv = sp.diags(1.0 / self.mass["M_T"])
+        inv = sp.diags(1.0 / self.M)
         s = PSDSolver((self.C_phi @ inv @ self.C_phi.T).tocsc(), backend=self.backend)
         self.timings["factor_rot"] = time.perf_counter() - t
         return s
@@ -253,7 +282,7 @@ class ImplicitDecomposer:
                 * self.normals[:, :, None]).reshape(x.shape)
 
     def _grad(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        MT = self.mass["M_T"]
+        MT = self.M
         Mx = MT[:, None] * x if x.ndim == 2 else MT * x
         scale = np.linalg.norm(abs(self.G_phi).T @ np.abs(Mx), axis=0)
         f = self._solve_grad.solve(self.G_phi.T @ Mx, scale=scale)
@@ -262,8 +291,7 @@ class ImplicitDecomposer:
     def _rot(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         g = self._solve_rot.solve(self.C_phi @ x,
                                   scale=np.linalg.norm(abs(self.C_phi) @ np.abs(x), axis=0))
-        w = (self.C_phi.T @ g) / (self.mass["M_T"] if x.ndim == 1 else
-                                  self.mass["M_T"][:, None])
+        w = (self.C_phi.T @ g) / (self.M if x.ndim == 1 else self.M[:, None])
         return w, g
 
     def project_harmonic_space(self, x: np.ndarray) -> np.ndarray:
@@ -271,7 +299,7 @@ class ImplicitDecomposer:
         return x - self._normal(x) - self._grad(x)[0] - self._rot(x)[0]
 
     def _inner(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        MT = self.mass["M_T"]
+        MT = self.M
         return a.T @ (MT[:, None] * b if b.ndim == 2 else MT * b)
 
     # ---------------------------------------------------------------- harmonic space
@@ -282,11 +310,24 @@ class ImplicitDecomposer:
         k = len(self.T)
         m = self.samples or 2 * self.genus + 12
         rng = np.random.default_rng(self.seed)
+        w = np.sqrt(self.M)
+        X = np.zeros((3 * k, 0))
+        input_norm = 0.0
         while True:
-            X = self.project_harmonic_space(rng.standard_normal((3 * k, m)))
-            w = np.sqrt(self.mass["M_T"])
-            U, s, _ = np.linalg.svd(w[:, None] * X, full_matrices=False)
-            tol = 1e-7 * s[0] if len(s) and s[0] > 0 else 0.0
+            # keep the samples already projected; add new ones up to m columns
+            Z = rng.standard_normal((3 * k, m - X.shape[1]))
+            input_norm = max(input_norm, float(np.linalg.norm(w[:, None] * Z, axis=0).max()))
+            X = np.hstack([X, self.project_harmonic_space(Z)])
+            # thin QR, then the SVD of the small R (a direct SVD of the tall matrix is ~30x
+            # slower under threaded OpenBLAS)
+            Qr, R = np.linalg.qr(w[:, None] * X)
+            Ur, s, _ = np.linalg.svd(R)
+            U = Qr @ Ur
+            # rank relative to the size of the inputs, not of the outputs: when ker H2 = {0}
+            # (genus 0) the projected samples are pure round-off and must count as zero. A
+            # genuine direction keeps about sqrt(d / 2k) of a random input (>= 1e-4 here),
+            # the projection error is ~1e-13
+            tol = 1e-8 * input_norm
             d = int((s > tol).sum())
             if d < m or m >= self.max_samples:
                 break
@@ -375,7 +416,7 @@ class ImplicitDecomposer:
             "expected_harmonic_dim": 2 * self.genus, "harmonic_dim": int(H.shape[1]),
             "ker_H2_dim": kern["dim"], "spectral_gap": self.spectral_gap(),
             "rayleigh_quotients": kern["evals"][: 2 * self.genus + 2].tolist(),
-            "harmonic_method": self.harmonic_method,
+            "harmonic_method": self.harmonic_method, "metric": self.metric,
             "orthogonality_residual": max(ortho.values()), "orthogonality": ortho,
             # |v - (normal + curl-free + div-free + harmonic)| / |v|: the part of v in ker H2
             # beyond the 2g harmonic fields (zero when dim ker H2 = 2g)

@@ -1,0 +1,657 @@
+"""Implicit Helmholtz-Hodge decomposition on tetrahedral bands (report Section 2,
+``hodge.implicit``): agreement with the dense oracle of the report's formulas on small bands,
+the tilde identities of report 2.4, the report's harmonic selection against the Rayleigh one,
+structure on the default bands, known answers, convergence on the level-set mesh M0 under grid
+refinement, bad input.
+
+Conventions of this file: fields on the band are flattened ``(3k,)`` (columns ``(3k, m)``);
+``M`` is the diagonal tet mass ``M_T`` (tet volume on each component); "relative" errors are
+M_T-norms divided by the M_T-norm of the field they are about, and operator residuals are
+measured against the size of the terms that cancel (:func:`cancellation_residual`), so every
+tolerance is scale-free.
+"""
+
+from functools import cache
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import meshing
+from dec import TopologyError
+from dec import primitives as P
+from hodge import Decomposer
+from hodge import implicit_operators as iop
+from hodge import operators as ops
+from hodge.implicit import ImplicitDecomposer, decompose_implicit
+from hodge.reference import ReferenceImplicit
+
+
+# ================================================================================ helpers
+def m_orthonormal(B, MT):
+    """An M-orthonormal basis (columns) of the span of the columns of ``B``."""
+    w = np.sqrt(MT)
+    Q, _ = np.linalg.qr(w[:, None] * B)
+    return Q / w[:, None]
+
+
+def cosines(A, B, MT):
+    """Cosines of the principal angles between the spans of two M-orthonormal bases."""
+    if A.shape[1] == 0 or B.shape[1] == 0:
+        return np.ones(0)
+    return np.linalg.svd(A.T @ (MT[:, None] * B), compute_uv=False)
+
+
+def mnorm(x, MT):
+    return float(np.sqrt(np.sum(MT[:, None] * x.reshape(len(MT), -1) ** 2)))
+
+
+def cancellation_residual(A, X):
+    """``max |A X| / max (|A| |X|)``: the residual relative to the terms that cancel in it
+    (round-off gives ~1e-16 to 1e-13 here, whatever the mesh size and the scale)."""
+    return float(np.abs(A @ X).max() / (abs(A) @ np.abs(X)).max())
+
+
+def columns(basis):
+    """``(d, k, 3)`` basis fields -> ``(3k, d)`` columns."""
+    d, k, _ = basis.shape
+    return basis.reshape(d, 3 * k).T
+
+
+def sampled_kernel(dcp, n_samples, seed=0):
+    r"""M-orthonormal basis of :math:`\ker H_2` from the public projector: the span of
+    :math:`P_H` applied to random fields, its rank counted against the size of the samples
+    (absolute, not against the largest singular value: a trivial kernel gives round-off)."""
+    k = len(dcp.band.T)
+    R = np.random.default_rng(seed).standard_normal((3 * k, n_samples))
+    X = dcp.project_harmonic_space(R)
+    w = np.sqrt(dcp.mass["M_T"])
+    U, s, _ = np.linalg.svd(w[:, None] * X, full_matrices=False)
+    d = int((s > 1e-8 * np.linalg.norm(w[:, None] * R, axis=0).max()).sum())
+    assert d < n_samples, "not enough samples to span ker H2"
+    return U[:, :d] / w[:, None]
+
+
+def random_field(k, seed=0):
+    return np.random.default_rng(seed).standard_normal((k, 3))
+
+
+# ================================================================================ small bands
+def sphere_band():
+    """Crossing-tet band of the unit sphere SDF on a 6-cube grid: 516 tets."""
+    return meshing.tet_band(meshing.shapes.sphere(), resolution=6)
+
+
+def torus_shell_band(n_major=8, n_minor=4):
+    """One-layer shell T^2 x [0, 1] of ``thick_torus`` (6 n_major n_minor tets, 192 by
+    default) with values (distance to the tube's centre circle) - r: the level set is the mid
+    torus of the shell."""
+    R, r = 1.0, 0.4
+    V, T = P.thick_torus(R=R, r=r, thickness=0.15, n_major=n_major, n_minor=n_minor,
+                         n_layers=1)
+    values = np.hypot(np.hypot(V[:, 0], V[:, 1]) - R, V[:, 2]) - r
+    return meshing.band_from_arrays(V, T, values)
+
+
+def genus2_prism_band(eps=0.1):
+    """Prism shell around the voxel genus-2 surface ``genus_surface(2, 1, smooth=0)`` (48
+    vertices, 100 triangles, so 300 tets): inner and outer copies offset by -/+ eps times the
+    area-weighted vertex normals, values -1 inside and +1 outside (the level set is the
+    surface itself). Each prism over a triangle with global indices a < b < c (upper copies
+    a' = a + n, ...) is split into (a, b, c, c'), (a, b, b', c'), (a, a', b', c'): every quad
+    side is cut along the diagonal from its smallest-index vertex, so two prisms sharing a side
+    cut it the same way (conforming). band_from_arrays reorients the negative tets."""
+    V, F = P.genus_surface(2, resolution=1, smooth=0)
+    n = len(V)
+    area_normals = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    vn = np.zeros_like(V)
+    for i in range(3):
+        np.add.at(vn, F[:, i], area_normals)
+    vn /= np.linalg.norm(vn, axis=1)[:, None]
+    W = np.vstack([V - eps * vn, V + eps * vn])
+    a, b, c = np.sort(F, axis=1).T
+    T = np.concatenate([np.stack([a, b, c, c + n], axis=1),
+                        np.stack([a, b, b + n, c + n], axis=1),
+                        np.stack([a, a + n, b + n, c + n], axis=1)])
+    values = np.concatenate([-np.ones(n), np.ones(n)])
+    return meshing.band_from_arrays(W, T, values)
+
+
+SMALL_BANDS = {"sphere": (sphere_band, 0, 516), "torus": (torus_shell_band, 1, 192),
+               "genus2": (genus2_prism_band, 2, 300)}
+
+
+@pytest.mark.parametrize("name", sorted(SMALL_BANDS))
+def test_small_bands_have_the_topology_of_their_level_set(name):
+    build, genus, n_tets = SMALL_BANDS[name]
+    band = build()
+    top = band.topology
+    assert top["passed"], top["problems"]
+    assert top["genus"] == genus
+    assert top["band_betti"] == [1, 2 * genus, 1, 0]
+    assert len(band.T) == n_tets <= 700            # the dense oracle is O(k^3)
+
+
+@pytest.fixture(scope="module", params=[pytest.param("sphere", marks=pytest.mark.slow),
+                                        "torus", "genus2"])
+def oracle(request):
+    """The dense oracle and the sparse decomposer on one small band (built once)."""
+    build, genus, _ = SMALL_BANDS[request.param]
+    band = build()
+    ref = ReferenceImplicit(band.V, band.T, band.values - band.level, band.surface)
+    dcp = ImplicitDecomposer(band)
+    MT = dcp.mass["M_T"]
+    return SimpleNamespace(name=request.param, band=band, ref=ref, dcp=dcp, genus=genus,
+                           MT=MT, K_ref=m_orthonormal(ref.ker_H2, MT))
+
+
+# ================================================================================ 1. oracle
+def test_oracle_parts_match_sparse_parts(oracle):
+    # measured (M_T-norm error / |v|): normal 0; curl-free 1.8e-15 (torus), 7.5e-16 (genus2),
+    # 1.8e-15 (sphere); divergence-free 1.0e-14, 1.0e-14, 8.5e-13. One random field: the
+    # parts are linear in v, and each dense least-squares fit costs seconds on the sphere.
+    ref, dcp, MT = oracle.ref, oracle.dcp, oracle.MT
+    assert ref.constraint_residual < 1e-9          # the oracle's A_F g = b_F (measured 2e-12)
+    v = random_field(len(oracle.band.T), seed=1)
+    x = v.reshape(-1)
+    res = dcp.decompose(v)
+    nv = mnorm(x, MT)
+    for name, want in (("normal", ref.normal_part(x)), ("curl_free", ref.curl_free(x)),
+                       ("div_free", ref.div_free(x))):
+        got = getattr(res, name).reshape(-1)
+        assert mnorm(got - want, MT) < 1e-8 * nv, (oracle.name, name)
+        assert mnorm(want, MT) > 0.2 * nv           # each part is a sizeable share of v
+
+
+def test_oracle_tilde_identities(oracle):
+    r"""Report 2.4: :math:`\tilde C \tilde G = \widetilde{JG}^T M_T \tilde G = 0` and
+    :math:`\tilde D \widetilde{JG} = \tilde G^T M_T \widetilde{JG} = 0` (measured 2.8e-16 to
+    3.5e-16 of the cancelling terms on the three bands; C_phi G_phi 2.7e-16 to 6.8e-16)."""
+    ref = oracle.ref
+    C_t = ref.JGt.T @ ref.MT
+    D_t = ref.Gt.T @ ref.MT
+    assert cancellation_residual(C_t, ref.Gt) < 1e-12
+    assert cancellation_residual(D_t, ref.JGt) < 1e-12
+    assert cancellation_residual(ref.Cphi, ref.Gphi) < 1e-12     # report 2.1
+    # the tilde operators are not trivially zero
+    assert np.abs(ref.Gt).max() > 0 and np.abs(ref.JGt).max() > 0
+
+
+def test_oracle_ker_H2_and_harmonic_space_match(oracle):
+    # ker H2: sphere 6, torus 4, genus2 8 in both, principal cosines 1 - 1e-15; Rayleigh
+    # quotients equal to 9e-14 (torus 47.5, 96.2 | 2385, 2421; genus2 36.0, 37.0, 76.4, 126.4 |
+    # 1403, 1488; sphere 100.1, 124.1)
+    dcp, MT, two_g = oracle.dcp, oracle.MT, 2 * oracle.genus
+    K_ref = oracle.K_ref
+    K = sampled_kernel(dcp, K_ref.shape[1] + 12)
+    res = dcp.decompose(random_field(len(oracle.band.T)))
+    assert K.shape[1] == K_ref.shape[1] == res.report["ker_H2_dim"] >= two_g
+    assert np.all(cosines(K, K_ref, MT) > 1 - 1e-8)
+    # Rayleigh-Ritz of the oracle's L_H on the oracle's ker H2 in the M_T inner product (the
+    # criterion of the sparse code): same quotients and same 2g-dimensional subspace
+    evals, evecs = np.linalg.eigh(K_ref.T @ oracle.ref.L_H @ K_ref)
+    quotients = res.report["rayleigh_quotients"]
+    np.testing.assert_allclose(quotients, evals[:len(quotients)], rtol=1e-8)
+    H = columns(dcp.harmonic_basis())
+    assert H.shape[1] == two_g == res.report["harmonic_dim"]
+    if two_g:
+        c = cosines(H, K_ref @ evecs[:, :two_g], MT)
+        assert len(c) == two_g and np.all(c > 1 - 1e-8)
+        # The oracle's own "rayleigh" selection takes the Rayleigh quotient in the Euclidean
+        # inner product of the field entries (eigh of B^T L_H B, B Euclidean-orthonormal), the
+        # sparse code in the M_T one. Equal when all tets have the same volume (Kuhn grids), not
+        # on these shells: measured cosines 0.99997 (torus), 0.999997 (genus2).
+        H_euclid = m_orthonormal(oracle.ref.harmonic_basis(two_g, "rayleigh"), MT)
+        assert np.all(cosines(H, H_euclid, MT) > 0.999)
+
+
+def test_report_selection_against_rayleigh(oracle):
+    """Both selections are 2g-dimensional, M_T-orthonormal and inside ker H2; the Rayleigh
+    one minimises the trace of L_H over 2g-frames of ker H2 (Ky Fan) and does not depend on
+    the sampled basis, the report's column pick does.
+
+    Measured principal cosines report vs Rayleigh: torus [0.986, 0.585], genus2 [0.999,
+    0.924, 0.536, 0.201] (the oracle's report pick vs Rayleigh: [0.978, 0.650], [0.998, 0.954,
+    0.705, 0.082]); traces of L_H: Rayleigh 143.6 vs report 1762 (torus), 275.8 vs 3779
+    (genus2): the column pick takes in directions of ker H2 with quotients ~2400. Report
+    (seed 0) vs report (seeds 1, 2, 20 samples): torus min cosines 0.20, 0.63, genus2 0.12,
+    0.05; Rayleigh across seeds: 1 - 4e-16.
+    """
+    band, MT, two_g, L_H = oracle.band, oracle.MT, 2 * oracle.genus, oracle.ref.L_H
+    k = len(band.T)
+    ray = oracle.dcp.harmonic_basis()
+    rep = ImplicitDecomposer(band, harmonic="report").harmonic_basis()
+    assert ray.shape == rep.shape == (two_g, k, 3)
+    H_ray, H_rep = columns(ray), columns(rep)
+    for H in (H_ray, H_rep):
+        np.testing.assert_allclose(H.T @ (MT[:, None] * H), np.eye(two_g), atol=1e-12)
+        assert np.all(cosines(H, oracle.K_ref, MT) > 1 - 1e-8)      # inside ker H2
+    if two_g == 0:
+        return
+    assert np.trace(H_ray.T @ L_H @ H_ray) <= np.trace(H_rep.T @ L_H @ H_rep) * (1 + 1e-12)
+    moved = []
+    for seed in (1, 2):
+        other = ImplicitDecomposer(band, seed=seed, samples=20)
+        assert np.all(cosines(H_ray, columns(other.harmonic_basis()), MT) > 1 - 1e-8)
+        other_rep = ImplicitDecomposer(band, harmonic="report", seed=seed, samples=20)
+        moved.append(cosines(H_rep, columns(other_rep.harmonic_basis()), MT).min())
+    assert min(moved) < 1 - 1e-3, moved            # the report's pick depends on the basis
+
+
+# ================================================================================ 2. default bands
+@pytest.fixture(scope="module", params=["torus", "genus2",
+                                        pytest.param("wireframe", marks=pytest.mark.slow)])
+def default(request):
+    """Default band of a built-in shape, its decomposer and one random decomposition."""
+    shape = getattr(meshing.shapes, request.param)()
+    band = meshing.tet_band(shape)
+    dcp = ImplicitDecomposer(band)
+    v = random_field(len(band.T))
+    return SimpleNamespace(name=request.param, shape=shape, band=band, dcp=dcp, v=v,
+                           res=dcp.decompose(v), MT=dcp.mass["M_T"])
+
+
+def test_default_band_harmonic_dimension_is_2g(default):
+    # measured: torus 8840 tets, ker H2 4, gap 12.5; genus2 14950, 8, 8.9; wireframe 32316,
+    # 36, 5.6
+    rep, top = default.res.report, default.band.topology
+    g = top["genus"]
+    assert g == default.shape.genus == rep["genus"]
+    assert top["band_betti"] == [1, 2 * g, 1, 0]
+    assert rep["harmonic_dim"] == rep["expected_harmonic_dim"] == 2 * g
+    assert rep["ker_H2_dim"] >= 2 * g
+    assert rep["spectral_gap"] == default.dcp.spectral_gap() > 3
+    assert len(rep["rayleigh_quotients"]) == 2 * g + 2
+    assert rep["tets"] == len(default.band.T)
+
+
+def test_default_band_parts_orthogonal_and_sum_to_v(default):
+    res, MT, v = default.res, default.MT, default.v
+    rep = res.report
+    assert rep["orthogonality_residual"] < 1e-10        # measured <= 1.1e-15
+    # remainder = v - the other parts by construction: the sum is a contract of the API
+    parts = [res.normal, res.curl_free, res.div_free, res.harmonic, res.remainder]
+    total = sum(parts)
+    assert np.abs(total - v).max() < 1e-12 * np.abs(v).max()
+    nv2 = mnorm(v, MT) ** 2
+    for i in range(4):                                   # recomputed here, not read
+        for j in range(i + 1, 4):
+            a, b = parts[i].reshape(-1), parts[j].reshape(-1)
+            assert abs(a @ (MT * b)) < 1e-10 * nv2
+    perp = default.dcp.perp
+    for p in parts[1:]:                  # tangential to the level sets (measured 2.2e-15)
+        assert np.abs(perp @ p.reshape(-1)).max() < 1e-12 * np.abs(v).max()
+    n = default.dcp.normals                              # the normal part is along n
+    assert np.abs(np.cross(res.normal, n)).max() < 1e-12 * np.abs(v).max()
+    assert 0 < rep["kernel_remainder"] < 0.05           # measured 0.0025 to 0.016
+
+
+def test_default_band_harmonic_basis_is_harmonic(default):
+    # measured (cancellation residuals, torus / genus2 / wireframe): tangential 9.4e-14,
+    # 1.7e-13, 6.3e-14; divergence 1.3e-14, 3.9e-14, 1.2e-14; curl 4.5e-13, 4.6e-13, 7.9e-13;
+    # orthonormal to 1.3e-15; other seed 1 - 4e-15
+    dcp, MT, band = default.dcp, default.MT, default.band
+    two_g = 2 * band.topology["genus"]
+    H = columns(dcp.harmonic_basis())
+    assert H.shape == (3 * len(band.T), two_g)
+    np.testing.assert_allclose(H.T @ (MT[:, None] * H), np.eye(two_g), atol=1e-12)
+    assert cancellation_residual(dcp.perp, H) < 1e-12
+    assert cancellation_residual((dcp.G_phi.T @ sp.diags(MT)).tocsr(), H) < 1e-10
+    assert cancellation_residual(dcp.C_phi, H) < 1e-10
+    # another seed and sample count span the same harmonic space (measured 1 - 4e-15)
+    other = ImplicitDecomposer(band, seed=7, samples=two_g + 20)
+    assert np.all(cosines(H, columns(other.harmonic_basis()), MT) > 1 - 1e-8)
+    # the harmonic part of the random field is its M_T-projection on the basis
+    h = default.res.harmonic.reshape(-1)
+    np.testing.assert_allclose(h, H @ (H.T @ (MT * default.v.reshape(-1))),
+                               atol=1e-12 * np.abs(h).max())
+
+
+def test_default_band_known_answer_recovered(default):
+    """v = G_phi f* + M_T^{-1} C_phi^T g* + sum c_i h_i + a n, each term scaled to unit
+    M_T-norm, comes back term by term. Measured M_T errors: curl-free 1.2e-14..8.2e-14,
+    divergence-free 5.0e-12..1.6e-11 (max-abs relative up to 1.6e-10 on the wireframe: the
+    face Laplacian C_phi M_T^{-1} C_phi^T is the worse conditioned solve), harmonic and
+    normal <= 2.3e-14; remainder 5e-12..1.6e-11."""
+    dcp, MT, band = default.dcp, default.MT, default.band
+    k = len(band.T)
+    rng = np.random.default_rng(11)
+    grad = dcp.G_phi @ rng.standard_normal(len(band.V))
+    rot = (dcp.C_phi.T @ rng.standard_normal(dcp.C_phi.shape[0])) / MT
+    basis = dcp.harmonic_basis()
+    harm = columns(basis) @ rng.standard_normal(len(basis))
+    normal = (rng.standard_normal(k)[:, None] * dcp.normals).reshape(-1)
+    want = {"curl_free": grad, "div_free": rot, "harmonic": harm, "normal": normal}
+    want = {name: w / mnorm(w, MT) for name, w in want.items()}
+    res = dcp.decompose(sum(want.values()).reshape(k, 3))
+    for name, w in want.items():
+        got = getattr(res, name).reshape(-1)
+        assert mnorm(got - w, MT) < 1e-8, name
+        assert np.abs(got - w).max() < 1e-8 * np.abs(w).max(), name
+    assert mnorm(res.remainder, MT) < 1e-8
+    # the potentials produce the parts
+    assert mnorm(dcp.G_phi @ res.f - res.curl_free.reshape(-1), MT) < 1e-12
+    assert mnorm(dcp.C_phi.T @ res.g / MT - res.div_free.reshape(-1), MT) < 1e-12
+
+
+def test_default_band_surface_restrictions(default):
+    """``surface`` holds the tet values of the tets containing each M0 triangle; they are
+    tangent to the triangles (the triangle lies in the level plane of its tet), and the
+    curl-free one is exactly the explicit surface gradient of f0 = B_V f on M0 (the projected
+    P1 gradient is the gradient of the restriction to the level plane). Measured: normal
+    components <= 2.4e-13 of the field (slivers of area 1e-4 of the mean amplify round-off in
+    their normals), gradient identity 1.2e-13."""
+    band, res = default.band, default.res
+    surf, F0, V0 = res.surface, band.F0, band.V0
+    assert set(surf) == {"curl_free", "div_free", "harmonic", "f0"}
+    n0 = ops.face_normals(V0, F0)
+    for name in ("curl_free", "div_free", "harmonic"):
+        s = surf[name]
+        assert s.shape == (len(F0), 3)
+        np.testing.assert_array_equal(s, getattr(res, name)[band.surface.face_tet])
+        assert np.abs(np.einsum("ij,ij->i", s, n0)).max() < 1e-11 * np.abs(s).max()
+    np.testing.assert_allclose(surf["f0"], band.B_V @ res.f, rtol=0, atol=0)
+    grad0 = (ops.gradient(V0, F0, len(V0)) @ surf["f0"]).reshape(-1, 3)
+    assert np.abs(grad0 - surf["curl_free"]).max() < 1e-10 * np.abs(surf["curl_free"]).max()
+
+
+def test_sphere_default_band_has_no_harmonic_part():
+    band = meshing.tet_band(meshing.shapes.sphere())           # resolution 24, 7416 tets
+    dcp = ImplicitDecomposer(band)
+    v = random_field(len(band.T))
+    res = dcp.decompose(v)
+    rep = res.report
+    assert rep["genus"] == 0 and rep["harmonic_dim"] == rep["expected_harmonic_dim"] == 0
+    assert dcp.harmonic_basis().shape == (0, len(band.T), 3)
+    assert not res.harmonic.any()
+    assert rep["orthogonality_residual"] < 1e-10
+    np.testing.assert_allclose(res.normal + res.curl_free + res.div_free + res.remainder, v,
+                               rtol=0, atol=1e-12 * np.abs(v).max())
+    # ker H2 is not trivial on this band (measured dimension 6, against 0 on most sphere
+    # bands): what is left of v in it is the remainder, measured 1.9% of |v|
+    assert rep["ker_H2_dim"] > 0
+    assert 0 < rep["kernel_remainder"] < 0.05
+
+
+def test_decompose_implicit_one_shot():
+    band = torus_shell_band()
+    centroids = band.V[band.T].mean(axis=1)
+
+    def field(p):
+        return np.stack([np.sin(p[:, 1]), p[:, 0] * p[:, 2], np.cos(p[:, 0])], axis=1)
+
+    res = decompose_implicit(band, field)
+    want = ImplicitDecomposer(band).decompose(field(centroids))
+    for name in ("normal", "curl_free", "div_free", "harmonic", "remainder"):
+        np.testing.assert_allclose(getattr(res, name), getattr(want, name), rtol=0,
+                                   atol=1e-13 * np.abs(field(centroids)).max())
+    rnd = decompose_implicit(band)                               # v=None: random, seed 0
+    np.testing.assert_allclose(rnd.normal + rnd.curl_free + rnd.div_free + rnd.harmonic
+                               + rnd.remainder, random_field(len(band.T)), atol=1e-12)
+
+
+def test_input_field_not_mutated():
+    band = torus_shell_band()
+    v = random_field(len(band.T))
+    v.setflags(write=False)
+    keep = v.copy()
+    ImplicitDecomposer(band).decompose(v)
+    np.testing.assert_array_equal(v, keep)
+
+
+# ================================================================================ 3. convergence
+R_TORUS, r_TORUS = 1.0, 0.4
+
+
+def _tangent(w, n):
+    return w - np.einsum("ij,ij->i", w, n)[:, None] * n
+
+
+def closest_point(kind, X):
+    """Closest point on the exact surface and its unit normal (sphere: x/|x|; torus: the
+    nearest point of the tube around the core circle of radius R)."""
+    if kind == "sphere":
+        n = X / np.linalg.norm(X, axis=1)[:, None]
+        return n, n
+    rho = np.hypot(X[:, 0], X[:, 1])
+    core = np.column_stack([R_TORUS * X[:, 0] / rho, R_TORUS * X[:, 1] / rho,
+                            np.zeros(len(X))])
+    n = (X - core) / np.linalg.norm(X - core, axis=1)[:, None]
+    return core + r_TORUS * n, n
+
+
+def analytic_parts(kind, X):
+    """Fields with known Helmholtz-Hodge parts, extended constantly along the normals
+    (evaluated at the closest point). Sphere: grad_S f with f = xy + x^2 + z^3, and n x grad_S
+    g with g = xz - y^2 z. Torus: grad_S f with f = xy + yz, n x grad_S g with g = x^2 + z, and
+    the harmonic 0.7 e_phi/rho - 1.3 n x (e_phi/rho) (e_phi/rho = grad of the azimuth; its
+    rotation is harmonic too)."""
+    p, n = closest_point(kind, X)
+    x, y, z = p.T
+    zero, one = np.zeros_like(x), np.ones_like(x)
+    if kind == "sphere":
+        grad_f = _tangent(np.stack([y + 2 * x, x, 3 * z ** 2], axis=1), n)
+        grad_g = _tangent(np.stack([z, -2 * y * z, x - y ** 2], axis=1), n)
+        return {"curl_free": grad_f, "div_free": np.cross(n, grad_g)}
+    grad_f = _tangent(np.stack([y, x + z, y], axis=1), n)
+    grad_g = _tangent(np.stack([2 * x, zero, one], axis=1), n)
+    rho2 = x ** 2 + y ** 2
+    h1 = np.stack([-y / rho2, x / rho2, zero], axis=1)
+    return {"curl_free": grad_f, "div_free": np.cross(n, grad_g),
+            "harmonic": 0.7 * h1 - 1.3 * np.cross(n, h1)}
+
+
+@cache
+def refinement_level(kind, resolution):
+    """Band, analytic fields at tet centroids and at M0 face centroids, M0 areas/normals."""
+    shape = meshing.shapes.sphere() if kind == "sphere" else \
+        meshing.shapes.torus(R_TORUS, r_TORUS)
+    band = meshing.tet_band(shape, resolution=resolution)
+    V0, F0 = band.V0, band.F0
+    return SimpleNamespace(
+        band=band, h=band.spacing,
+        on_tets=analytic_parts(kind, band.V[band.T].mean(axis=1)),
+        on_m0=analytic_parts(kind, V0[F0].mean(axis=1)),
+        area=ops.face_areas(V0, F0), n0=ops.face_normals(V0, F0))
+
+
+def m0_error(level, got, want):
+    """Area-weighted L2 error on M0, relative to the reference field."""
+    return m0_norm(level, got - want) / m0_norm(level, want)
+
+
+def m0_norm(level, u):
+    return float(np.sqrt((level.area * (u ** 2).sum(1)).sum()))
+
+
+def rate(hs, errs):
+    return float(np.polyfit(np.log(hs), np.log(errs), 1)[0])
+
+
+TORUS_RES = (20, 28, 40)        # 3304, 7064, 13824 tets (spacing 0.175, 0.125, 0.0875)
+SPHERE_RES = (12, 18, 27)       # 1872, 3972, 9174 tets (spacing 0.217, 0.144, 0.0963)
+
+
+@pytest.fixture(scope="module")
+def torus_levels():
+    out = []
+    for res in TORUS_RES:
+        lev = refinement_level("torus", res)
+        dcp = ImplicitDecomposer(lev.band)
+        k = len(lev.band.T)
+        mix = sum(lev.on_tets.values())
+        explicit = Decomposer(lev.band.V0, lev.band.F0)
+        surf = ImplicitDecomposer(lev.band, metric="surface")
+        out.append(SimpleNamespace(
+            level=lev, grad=dcp.decompose(lev.on_tets["curl_free"]),
+            mix=dcp.decompose(mix.reshape(k, 3)),
+            mix_surface=surf.decompose(mix.reshape(k, 3)),
+            explicit_grad=explicit.decompose(_tangent(lev.on_m0["curl_free"], lev.n0)),
+            explicit_mix=explicit.decompose(_tangent(sum(lev.on_m0.values()), lev.n0))))
+    return out
+
+
+def test_explicit_decomposition_of_the_analytic_fields_converges_on_m0(torus_levels):
+    """Yardstick: the explicit decomposition (report Section 1) of the same fields sampled on
+    the M0 meshes recovers each analytic part at O(h). Measured errors curl-free 0.0945,
+    0.0672, 0.0455 (rate 1.06), divergence-free 0.0917, 0.0667, 0.0448 (1.03), harmonic
+    0.0990, 0.0646, 0.0469 (1.08)."""
+    hs = [t.level.h for t in torus_levels]
+    for name in ("curl_free", "div_free", "harmonic"):
+        errs = [m0_error(t.level, getattr(t.explicit_mix, name), t.level.on_m0[name])
+                for t in torus_levels]
+        assert errs[0] > errs[1] > errs[2], (name, errs)
+        assert 0.8 < rate(hs, errs) < 1.4, (name, rate(hs, errs), errs)
+
+
+def test_convergence_torus_gradient_field(torus_levels):
+    """A pure surface gradient: the implicit curl-free part on M0 converges at O(h), and so
+    does its difference with the explicit one. Measured: implicit error 0.140, 0.0917,
+    0.0657 (rate 1.09); implicit - explicit 0.105, 0.0630, 0.0476 (1.14); leak into the
+    divergence-free part 0.102, 0.0686, 0.0488 (1.06)."""
+    hs = [t.level.h for t in torus_levels]
+    got = [t.grad.surface["curl_free"] for t in torus_levels]
+    checks = {
+        "implicit": [m0_error(t.level, g, t.level.on_m0["curl_free"])
+                     for t, g in zip(torus_levels, got, strict=True)],
+        "implicit - explicit": [m0_error(t.level, g, t.explicit_grad.curl_free)
+                                for t, g in zip(torus_levels, got, strict=True)],
+        "leak": [m0_norm(t.level, t.grad.surface["div_free"])
+                 / m0_norm(t.level, t.level.on_m0["curl_free"]) for t in torus_levels],
+    }
+    for what, errs in checks.items():
+        assert errs[0] > errs[1] > errs[2], (what, errs)
+        assert 0.8 < rate(hs, errs) < 1.5, (what, rate(hs, errs), errs)
+
+
+def test_convergence_torus_all_parts_surface_metric(torus_levels):
+    """With ``metric="surface"`` (each tet weighted by the M0 area inside it, a quadrature of
+    the surface L2 product) every part of grad_S f + n x grad_S g + h is recovered on M0 at
+    O(h), and the implicit parts approach the explicit ones. Measured errors: curl-free 0.139,
+    0.0906, 0.0645; divergence-free 0.130, 0.0890, 0.0614; harmonic 0.109, 0.0714, 0.0513
+    (rates 1.06, 1.05, 1.05 over resolutions 20-56)."""
+    hs = [t.level.h for t in torus_levels]
+    for name in ("curl_free", "div_free", "harmonic"):
+        errs = [m0_error(t.level, t.mix_surface.surface[name], t.level.on_m0[name])
+                for t in torus_levels]
+        diffs = [m0_error(t.level, t.mix_surface.surface[name], getattr(t.explicit_mix, name))
+                 for t in torus_levels]
+        assert errs[0] > errs[1] > errs[2], (name, errs)
+        assert 0.85 < rate(hs, errs) < 1.3, (name, rate(hs, errs), errs)
+        assert diffs[0] > diffs[1] > diffs[2], (name, "explicit", diffs)
+        assert rate(hs, diffs) > 0.7, (name, rate(hs, diffs), diffs)
+
+
+def test_volume_metric_of_the_report_does_not_converge(torus_levels):
+    """The report's M_T (tet volumes) weights each tet by its volume, whose ratio to the M0
+    area inside it varies by 2-3 orders of magnitude at the grid scale on a crossing-tet band:
+    rotated gradients and harmonic fields then leak into Im G_phi at O(1). Measured errors on
+    M0: curl-free 0.477, 0.532, 0.479; divergence-free 0.243, 0.263, 0.238; harmonic 0.306,
+    0.325, 0.286 (rates -0.00, 0.04, 0.10). This test pins that finding (docs/implicit.md);
+    it fails if the volume metric starts to converge."""
+    hs = [t.level.h for t in torus_levels]
+    for name in ("curl_free", "div_free", "harmonic"):
+        errs = [m0_error(t.level, t.mix.surface[name], t.level.on_m0[name])
+                for t in torus_levels]
+        assert min(errs) > 0.15 and rate(hs, errs) < 0.4, (name, rate(hs, errs), errs)
+
+
+def sphere_decompositions(fields, metric="volume"):
+    out = []
+    for res in SPHERE_RES:
+        lev = refinement_level("sphere", res)
+        # max_samples only bounds the sampling of ker H2 (so that the known failure below is
+        # cheap); 2g + 12 = 12 samples suffice on a genus-0 band whose ker H2 is trivial
+        dcp = ImplicitDecomposer(lev.band, max_samples=24, metric=metric)
+        k = len(lev.band.T)
+        out.append((lev, dcp.decompose(sum(lev.on_tets[f] for f in fields).reshape(k, 3))))
+    return out
+
+
+def test_genus0_band_with_trivial_ker_H2_decomposes():
+    """Regression: the rank of the sampled P_H fields is counted relative to the inputs, so a
+    trivial ker H2 (round-off samples, 5.7e-15 of the input here) gives dimension 0."""
+    band = meshing.tet_band(meshing.shapes.sphere(), resolution=8)    # 828 tets
+    dcp = ImplicitDecomposer(band, max_samples=24)
+    # ker H2 is trivial here: P_H of random fields is round-off (measured 5.7e-15)
+    assert sampled_kernel(dcp, 12).shape[1] == 0
+    res = dcp.decompose(random_field(len(band.T)))
+    assert res.report["ker_H2_dim"] == res.report["harmonic_dim"] == 0
+    assert res.report["kernel_remainder"] < 1e-8
+    assert res.report["orthogonality_residual"] < 1e-10
+
+
+def test_convergence_sphere_gradient_field():
+    """Measured with the (private) projections the decomposition would use: curl-free error
+    0.122, 0.0816, 0.0545 on M0 (rate 0.99)."""
+    levels = sphere_decompositions(["curl_free"])
+    hs = [lev.h for lev, _ in levels]
+    errs = [m0_error(lev, res.surface["curl_free"], lev.on_m0["curl_free"])
+            for lev, res in levels]
+    assert errs[0] > errs[1] > errs[2], errs
+    assert 0.8 < rate(hs, errs) < 1.4, (rate(hs, errs), errs)
+
+
+def test_convergence_sphere_all_parts_surface_metric():
+    """Surface metric on the sphere: curl-free 0.117, 0.0796, 0.0531 (rate 0.97),
+    divergence-free 0.164, 0.110, 0.0736 (0.99)."""
+    levels = sphere_decompositions(["curl_free", "div_free"], metric="surface")
+    hs = [lev.h for lev, _ in levels]
+    for name in ("curl_free", "div_free"):
+        errs = [m0_error(lev, res.surface[name], lev.on_m0[name]) for lev, res in levels]
+        assert errs[0] > errs[1] > errs[2], (name, errs)
+        assert 0.85 < rate(hs, errs) < 1.3, (name, rate(hs, errs), errs)
+
+
+# ================================================================================ 4. bad input
+def test_band_not_homotopic_to_level_set_refused():
+    # the whole box around a sphere: band Betti [1, 0, 0, 0], level set [1, 0, 1]
+    V, T = P.kuhn_grid((7, 7, 7), (-1.5,) * 3, (1.5,) * 3)
+    values = np.linalg.norm(V, axis=1) - 1.0
+    with pytest.raises(TopologyError, match="not homotopy-equivalent"):
+        meshing.band_from_arrays(V, T, values)
+    band = meshing.band_from_arrays(V, T, values, check=False)
+    with pytest.raises(TopologyError, match="not homotopy-equivalent"):
+        ImplicitDecomposer(band)
+
+
+def test_bad_fields_refused():
+    band = torus_shell_band()
+    dcp = ImplicitDecomposer(band)
+    k = len(band.T)
+    with pytest.raises(ValueError, match=rf"shape \({k}, 3\)"):
+        dcp.decompose(np.zeros((k + 1, 3)))
+    with pytest.raises(ValueError, match=rf"shape \({k}, 3\)"):
+        dcp.decompose(np.zeros(3 * k))
+    v = random_field(k)
+    v[5, 2] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        dcp.decompose(v)
+    v[5, 2] = np.inf
+    with pytest.raises(ValueError, match="inf"):
+        dcp.decompose(v)
+    with pytest.raises(ValueError, match="real"):
+        dcp.decompose(np.zeros((k, 3), dtype=complex))
+    with pytest.raises(ValueError, match="real"):
+        dcp.decompose(np.zeros((k, 3), dtype=bool))
+
+
+def test_vanishing_level_set_gradient_refused():
+    V, T = P.single_tet()
+    with pytest.raises(ValueError, match="grad phi vanishes in 1 tet"):
+        iop.level_set_normals(V, T, np.full(len(V), 0.5))
+    # a two-layer torus shell whose outer layer has phi = 1 at every vertex: the band passes
+    # the topology check (the level set lies in the inner layer) but grad phi = 0 outside
+    n_major, n_minor = 8, 4
+    V, T = P.thick_torus(n_major=n_major, n_minor=n_minor, n_layers=2)
+    layer = np.arange(len(V)) % 3
+    band = meshing.band_from_arrays(V, T, np.where(layer == 0, -1.0, 1.0))
+    assert band.topology["passed"]
+    with pytest.raises(ValueError, match="grad phi vanishes"):
+        ImplicitDecomposer(band)
+
+
+def test_unknown_harmonic_method_refused():
+    with pytest.raises(ValueError, match="harmonic must be 'rayleigh' or 'report'"):
+        ImplicitDecomposer(torus_shell_band(), harmonic="bogus")
