@@ -224,7 +224,8 @@ def _print_implicit(title: str, rep: dict) -> bool:
     return ok
 
 
-def _run_implicit(shape: str, resolution, kind: str, seed: int, out_dir):
+def _run_implicit(shape: str, resolution, kind: str, seed: int, out_dir,
+                  metric: str = "volume"):
     from hodge.implicit import ImplicitDecomposer
     from meshing import shapes as S
     from meshing import tet_band
@@ -233,7 +234,7 @@ def _run_implicit(shape: str, resolution, kind: str, seed: int, out_dir):
         raise ValueError(f"unknown shape {shape!r}; choose one of {', '.join(SHAPES)}")
     kwargs = {} if resolution is None else {"resolution": resolution}
     band = tet_band(getattr(S, shape)(), **kwargs)
-    dcp = ImplicitDecomposer(band)
+    dcp = ImplicitDecomposer(band, metric=metric)
     v = _implicit_field(dcp, kind, seed)
     res = dcp.decompose(v)
     rep = dict(res.report)
@@ -273,7 +274,8 @@ def _write_implicit(out_dir, band, res, v) -> list[str]:
 
 
 def cmd_implicit(args) -> int:
-    rep = _run_implicit(args.shape, args.resolution, args.field_kind, args.seed, args.out)
+    rep = _run_implicit(args.shape, args.resolution, args.field_kind, args.seed, args.out,
+                        args.metric)
     if args.json:
         print(json.dumps(rep))
         return 0
@@ -351,6 +353,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "the shape's own)")
     p.add_argument("--field-kind", choices=FIELD_KINDS, default="mixed",
                    help="built-in field (default: mixed)")
+    p.add_argument("--metric", choices=("volume", "surface"), default="volume",
+                   help="inner product: the report's tet volumes (default) or the level-set "
+                        "area per tet (converges under refinement; docs/implicit.md)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--out", metavar="DIR",
                    help="write the parts (npz, vtu) and a picture (png) to DIR")

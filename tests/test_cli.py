@@ -216,6 +216,12 @@ def test_implicit_json(capsys, shape, genus):
     assert rep["spectral_gap"] > 3
 
 
+def test_implicit_surface_metric(capsys):
+    rep = run_json(capsys, "implicit", "--shape", "torus", "--metric", "surface", "--json")
+    assert rep["metric"] == "surface" and rep["harmonic_dim"] == 2
+    assert rep["orthogonality_residual"] < 1e-10
+
+
 def test_implicit_table_and_out(tmp_path, capsys):
     import meshio
 
