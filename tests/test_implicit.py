@@ -655,3 +655,32 @@ def test_vanishing_level_set_gradient_refused():
 def test_unknown_harmonic_method_refused():
     with pytest.raises(ValueError, match="harmonic must be 'rayleigh' or 'report'"):
         ImplicitDecomposer(torus_shell_band(), harmonic="bogus")
+
+
+# ================================================================================ 5. extrapolators
+def test_sparse_extrapolators_match_the_oracle_and_ignore_the_shift():
+    """Lambda_V f0 (one solve with the sparse factor of A_V^T A_V) and the field of
+    Lambda_F g0 (one sparse KKT factor, constraint rows in a tangent frame, shifted by 1e-10
+    on the blocks where the report's K~ is singular, plus refinement) against the dense
+    transcription; the shift must not change the output. Measured on the torus shell:
+    2e-15 / 5e-13 and shift 1e-8 vs 1e-10: 7e-15."""
+    band = torus_shell_band()
+    ref = ReferenceImplicit(band.V, band.T, band.values - band.level, band.surface)
+    dcp = ImplicitDecomposer(band)
+    rng = np.random.default_rng(3)
+    f0 = rng.standard_normal(len(band.V0))
+    g0 = rng.standard_normal(band.B_F.shape[0])
+
+    def rel(a, b):
+        return np.linalg.norm(a - b) / np.linalg.norm(b)
+
+    assert rel(dcp.extrapolate_vertex(f0), ref.Lambda_V @ f0) < 1e-10
+    W = sp.diags(1.0 / dcp.mass["M_T"]) @ dcp.C_phi.T
+    out = W @ dcp.extrapolate_edge(g0)
+    assert rel(out, ref.JGt @ g0) < 1e-8
+    other = ImplicitDecomposer(band, edge_shift=1e-8)
+    assert rel(W @ other.extrapolate_edge(g0), out) < 1e-10
+    # columns at once give the same as one by one
+    G0 = rng.standard_normal((len(g0), 2))
+    np.testing.assert_allclose(W @ dcp.extrapolate_edge(G0)[:, 1],
+                               W @ dcp.extrapolate_edge(G0[:, 1]), rtol=1e-10, atol=1e-12)
