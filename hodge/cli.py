@@ -20,6 +20,18 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
+
+_PROGRESS = {"on": False, "t0": 0.0}
+
+
+def _stage(message: str) -> None:
+    """Stage-by-stage progress on stderr with the elapsed time (interactive stderr or
+    HODGE_PROGRESS=1; off with --quiet or --json)."""
+    if _PROGRESS["on"]:
+        print(f"[{time.perf_counter() - _PROGRESS['t0']:7.2f} s] {message}", file=sys.stderr,
+              flush=True)
+
 
 TOPOLOGY_KEYS = ("vertices", "edges", "faces", "tets", "betti", "euler_characteristic",
                  "genus", "closed", "manifold", "orientable", "boundary_loops", "components")
@@ -49,7 +61,9 @@ def _print_table(title: str, report: dict) -> None:
 def cmd_topology(args) -> int:
     from meshing.io import read_mesh
 
+    _stage(f"reading {args.mesh}")
     V, S, info = read_mesh(args.mesh)
+    _stage(f"topology of {len(S)} cells (gudhi Betti numbers, manifold/orientation checks)")
     report = _topology_report(V, S)
     report["unreferenced_vertices"] = info["unreferenced_vertices"]
     if args.json:
@@ -158,6 +172,7 @@ def cmd_decompose(args) -> int:
     from hodge import Decomposer
     from meshing.io import read_mesh
 
+    _stage(f"reading {args.mesh}")
     V, F, _ = read_mesh(args.mesh)
     if F.shape[1] != 3:
         raise ValueError(f"{args.mesh} is a tet mesh; the explicit decomposition needs a "
@@ -169,11 +184,14 @@ def cmd_decompose(args) -> int:
         except (OSError, ValueError) as exc:
             raise ValueError(f"cannot read field file {args.field}: {exc}") from exc
     else:
+        _stage("harmonic basis (cohomology generators) for the built-in field")
         v = _make_field(dcp, args.field_kind, args.seed)
+    _stage(f"decomposing on {len(dcp.F)} faces (factor L_V, L_E once; 2 solves)")
     res = dcp.decompose(v)
     rep = _decomposition_report(res, {"mesh": args.mesh, "field": args.field or
                                       args.field_kind})
     if args.out:
+        _stage(f"writing parts and picture to {args.out}")
         rep["written"] = _write_parts(args.out, dcp.V, dcp.F, res, v)
     if args.json:
         print(json.dumps(rep))
@@ -233,13 +251,18 @@ def _run_implicit(shape: str, resolution, kind: str, seed: int, out_dir,
     if shape not in SHAPES:
         raise ValueError(f"unknown shape {shape!r}; choose one of {', '.join(SHAPES)}")
     kwargs = {} if resolution is None else {"resolution": resolution}
+    _stage(f"tetrahedral band around the {shape} level set (marching tets, topology check)")
     band = tet_band(getattr(S, shape)(), **kwargs)
+    _stage(f"band operators on {len(band.T)} tets")
     dcp = ImplicitDecomposer(band, metric=metric)
+    _stage("harmonic space (P_H samples of ker H2, Rayleigh-Ritz of L_H)")
     v = _implicit_field(dcp, kind, seed)
+    _stage("decomposing the field")
     res = dcp.decompose(v)
     rep = dict(res.report)
     rep.update({"shape": shape, "field": kind, "band_timings": dict(band.timings)})
     if out_dir:
+        _stage(f"writing parts and picture to {out_dir}")
         rep["written"] = _write_implicit(out_dir, band, res, v)
     return rep
 
@@ -292,6 +315,7 @@ def cmd_demo(args) -> int:
     if args.out is None:
         args.out = "hodge-demo"
     imp = _run_implicit("torus", None, "mixed", args.seed, args.out)
+    _stage("explicit decomposition on a built-in torus mesh")
     V, F = P.torus(n_major=64, n_minor=32)
     dcp = Decomposer(V, F)
     v = _make_field(dcp, "mixed", args.seed)
@@ -299,6 +323,7 @@ def cmd_demo(args) -> int:
     rep = _decomposition_report(res, {"mesh": "built-in torus (R=1, r=0.4, 64 x 32)",
                                       "field": "mixed"})
     if args.out:
+        _stage(f"writing parts and pictures to {args.out}")
         rep["written"] = _write_parts(args.out, dcp.V, dcp.F, res, v)
     if args.json:
         print(json.dumps({"implicit_torus": imp, "explicit_torus": rep}))
@@ -312,6 +337,11 @@ def cmd_demo(args) -> int:
     return 0 if ok else 1
 
 
+def _add_quiet(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--quiet", action="store_true", default=argparse.SUPPRESS,
+                   help="no stage-by-stage progress on stderr")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hodge",
@@ -319,12 +349,15 @@ def build_parser() -> argparse.ArgumentParser:
                     "decompositions.")
     parser.add_argument("--traceback", action="store_true",
                         help="show the Python traceback on errors")
+    parser.add_argument("--quiet", action="store_true",
+                        help="no stage-by-stage progress on stderr")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("topology", help="topology report of a triangle or tet mesh file",
                        description="Counts, Betti numbers (gudhi), Euler characteristic, genus, "
                                    "closed/manifold/orientable, boundary loops, components.")
     p.add_argument("mesh", help="mesh file (.obj .off .ply .stl .vtu .vtk .msh .mesh)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_quiet(p)
     p.set_defaults(func=cmd_topology)
     p = sub.add_parser("decompose", help="explicit Helmholtz-Hodge decomposition of a field "
                                          "on a closed triangle mesh",
@@ -340,6 +373,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR",
                    help="write the parts (npz, vtu) and a picture (png) to DIR")
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    _add_quiet(p)
     p.set_defaults(func=cmd_decompose)
     p = sub.add_parser("implicit", help="implicit Helmholtz-Hodge decomposition on a level "
                                         "set (tetrahedral band)",
@@ -360,6 +394,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR",
                    help="write the parts (npz, vtu) and a picture (png) to DIR")
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    _add_quiet(p)
     p.set_defaults(func=cmd_implicit)
     p = sub.add_parser("demo", help="implicit and explicit decompositions on built-in tori",
                        description="Implicit decomposition of a mixed field on the default "
@@ -369,6 +404,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", help="write the parts (npz, vtu) and pictures (png) "
                    "to DIR (default: ./hodge-demo)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_quiet(p)
     p.set_defaults(func=cmd_demo)
     return parser
 
@@ -376,6 +412,13 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    # progress goes to an interactive stderr (or when HODGE_PROGRESS=1), so that piped error
+    # output stays the one-line reason
+    import os
+
+    wanted = sys.stderr.isatty() or os.environ.get("HODGE_PROGRESS") == "1"
+    _PROGRESS["on"] = wanted and not (args.quiet or getattr(args, "json", False))
+    _PROGRESS["t0"] = time.perf_counter()
     try:
         return args.func(args)
     except (ValueError, KeyError, NotImplementedError) as exc:   # bad input, named reason

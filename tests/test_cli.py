@@ -239,3 +239,15 @@ def test_implicit_bad_input_exit_2(capsys):
     assert "Betti" in err and len(err.strip().splitlines()) == 1
     assert main(["implicit", "--shape", "sphere", "--field-kind", "harmonic"]) == 2
     assert "genus 0" in capsys.readouterr().err
+
+
+def test_progress_on_stderr_and_quiet(capsys, monkeypatch):
+    monkeypatch.setenv("HODGE_PROGRESS", "1")
+    assert main(["implicit", "--shape", "sphere"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) >= 4 and all(line.startswith("[") and " s] " in line for line in err)
+    assert "band" in err[0]
+    assert main(["implicit", "--shape", "sphere", "--quiet"]) == 0
+    assert capsys.readouterr().err == ""
+    assert main(["--quiet", "implicit", "--shape", "sphere"]) == 0
+    assert capsys.readouterr().err == ""
