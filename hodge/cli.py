@@ -66,11 +66,46 @@ def cmd_topology(args) -> int:
     _stage(f"topology of {len(S)} cells (gudhi Betti numbers, manifold/orientation checks)")
     report = _topology_report(V, S)
     report["unreferenced_vertices"] = info["unreferenced_vertices"]
+    if args.out:
+        _stage(f"writing the mesh with its components and a picture to {args.out}")
+        report["written"] = _write_topology(args.out, V, S)
     if args.json:
         print(json.dumps(report))
     else:
+        written = report.pop("written", [])
         _print_table(f"topology of {args.mesh}", report)
+        for path in written:
+            print(f"  wrote {path}")
     return 0
+
+
+def _write_topology(out_dir, V, S) -> list[str]:
+    """The mesh as .vtu with cell data ``component`` (and, for tets, the boundary surface) and
+    a picture of the surface coloured by component (triangles) or of the tet boundary."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from dec import SimplicialComplex
+    from hodge.pictures import plot_parts
+    from meshing.io import write_mesh
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    sc = SimplicialComplex(S, points=V)
+    _, comp = sc.top_components()
+    write_mesh(out / "topology.vtu", V, S, cell_data={"component": comp.astype(np.float64)})
+    F = S if S.shape[1] == 3 else sc.boundary_faces()
+    if S.shape[1] == 4 and len(F) == 0:
+        return [str(out / "topology.vtu")]
+    Fc = SimplicialComplex(F, points=V)
+    _, fcomp = Fc.top_components()
+    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    png = plot_parts(V, F, {"outward normals, colour = component + 1": n * (1.0 + fcomp[:, None])},
+                     out / "topology.png", max_arrows=200,
+                     title="mesh" if S.shape[1] == 3 else "boundary of the tet mesh")
+    return [str(out / "topology.vtu"), png]
 
 
 FIELD_KINDS = ("random", "gradient", "rotated", "harmonic", "mixed")
@@ -357,6 +392,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "closed/manifold/orientable, boundary loops, components.")
     p.add_argument("mesh", help="mesh file (.obj .off .ply .stl .vtu .vtk .msh .mesh)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--out", metavar="DIR",
+                   help="write the mesh with its components (vtu) and a picture (png) to DIR")
     _add_quiet(p)
     p.set_defaults(func=cmd_topology)
     p = sub.add_parser("decompose", help="explicit Helmholtz-Hodge decomposition of a field "
@@ -427,6 +464,13 @@ def main(argv=None) -> int:
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         print(f"hodge {args.command}: error: {msg}", file=sys.stderr)
         return 2
+    except Exception as exc:      # a failure of ours (e.g. a solver): one line, status 1
+        if args.traceback:
+            raise
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        print(f"hodge {args.command}: internal error: {type(exc).__name__}: {msg} "
+              "(run with --traceback for details)", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -56,12 +56,13 @@ def plot_parts(V, F, parts: dict, path, *, title: str = "", max_arrows: int = 35
         ax.view_init(elev=elev, azim=azim)
         ax.set_axis_off()
         rms = float(np.sqrt(np.mean(mags[name] ** 2)))
-        ax.set_title(f"{name}\nrms |v| = {rms:.3g}", fontsize=11)
+        head = f"{title}: {name}" if (title and n == 1) else name
+        ax.set_title(f"{head}\nrms |v| = {rms:.3g}", fontsize=11)
     sm = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(0, vmax))
     fig.subplots_adjust(left=0.0, right=0.86, bottom=0.02, top=0.9, wspace=0.0, hspace=0.05)
     cax = fig.add_axes((0.89, 0.2, 0.02, 0.6))
     fig.colorbar(sm, cax=cax, label="|part| (shared scale)")
-    if title:
+    if title and n > 1:
         fig.suptitle(title, fontsize=13)
     fig.savefig(path, dpi=110)
     plt.close(fig)

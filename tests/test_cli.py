@@ -251,3 +251,33 @@ def test_progress_on_stderr_and_quiet(capsys, monkeypatch):
     assert capsys.readouterr().err == ""
     assert main(["--quiet", "implicit", "--shape", "sphere"]) == 0
     assert capsys.readouterr().err == ""
+
+
+def test_topology_out_writes_vtu_and_picture(tmp_path, capsys):
+    import meshio
+
+    V, T = P.thick_torus(n_major=6, n_minor=4, n_layers=1)
+    path = tmp_path / "shell.vtu"
+    write_mesh(path, V, T)
+    assert main(["topology", str(path), "--out", str(tmp_path / "o")]) == 0
+    assert "topology.png" in capsys.readouterr().out
+    m = meshio.read(tmp_path / "o" / "topology.vtu")
+    assert "component" in m.cell_data
+    assert (tmp_path / "o" / "topology.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_internal_errors_are_one_line(capsys, monkeypatch):
+    import hodge.cli as cli
+
+    def boom(args):
+        raise RuntimeError("solver exploded\nsecond line")
+
+    monkeypatch.setattr(cli, "cmd_demo", boom)
+    parser = cli.build_parser()
+    monkeypatch.setattr(cli, "build_parser", lambda: parser)
+    for action in parser._subparsers._group_actions[0].choices.values():
+        if action.prog.endswith("demo"):
+            action.set_defaults(func=boom)
+    assert main(["demo"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "internal error: RuntimeError: solver exploded" in err[0]
