@@ -10,13 +10,13 @@ Matrix identities are compared relative to the largest entry with 1e-12 (measure
 from __future__ import annotations
 
 import itertools
-import math
 
 import igl
 import numpy as np
 import pytest
 import scipy.sparse as sp
-from scipy.spatial import ConvexHull
+from small_meshes import icosahedron, kuhn, octahedron, right_triangle, torus
+from small_meshes import sphere_hull as _sphere_hull
 
 from dec import SimplicialComplex
 from dec.laplacian import laplacian, laplacian_parts
@@ -24,40 +24,8 @@ from dec.metric import non_positive_star_entries, star, star_inverse
 
 
 # ----------------------------------------------------------------------------- meshes
-def right_triangle():
-    return np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]), np.array([[0, 1, 2]])
-
-
-def octahedron():
-    V = np.vstack([np.eye(3), -np.eye(3)])
-    return V, ConvexHull(V).simplices.astype(np.int64)
-
-
-def icosahedron():
-    p = (1 + math.sqrt(5)) / 2
-    base = np.array([[0, s, t * p] for s in (-1, 1) for t in (-1, 1)], dtype=float)
-    V = np.vstack([np.roll(base, r, axis=1) for r in range(3)])
-    return V, ConvexHull(V).simplices.astype(np.int64)
-
-
 def sphere_hull(n=30, seed=4):
-    P = np.random.default_rng(seed).normal(size=(n, 3))
-    P /= np.linalg.norm(P, axis=1)[:, None]
-    return P, ConvexHull(P).simplices.astype(np.int64)
-
-
-def torus(nu=8, nv=6, R=2.0, r=0.7):
-    i, j = np.meshgrid(np.arange(nu), np.arange(nv), indexing="ij")
-    u, v = 2 * np.pi * i.ravel() / nu, 2 * np.pi * j.ravel() / nv
-    V = np.stack([(R + r * np.cos(v)) * np.cos(u), (R + r * np.cos(v)) * np.sin(u),
-                  r * np.sin(v)], axis=1)
-
-    def idx(a, b):
-        return (a % nu) * nv + b % nv
-
-    i, j = i.ravel(), j.ravel()
-    a, b, c, d = idx(i, j), idx(i + 1, j), idx(i + 1, j + 1), idx(i, j + 1)
-    return V, np.concatenate([np.stack([a, b, c], 1), np.stack([a, c, d], 1)])
+    return _sphere_hull(n, seed)
 
 
 def _kuhn_cells(shape, index):
@@ -72,16 +40,6 @@ def _kuhn_cells(shape, index):
                 row.append(index(c))
             T.append(row)
     return np.array(T)
-
-
-def kuhn(g=2, jitter=0.0, seed=0):
-    ax = np.arange(g + 1)
-    V = np.stack(np.meshgrid(ax, ax, ax, indexing="ij"), -1).reshape(-1, 3) / g
-    T = _kuhn_cells((g, g, g), lambda c: (c[0] * (g + 1) + c[1]) * (g + 1) + c[2])
-    if jitter:
-        inner = np.all((V > 0) & (V < 1), axis=1)
-        V[inner] += jitter / g * np.random.default_rng(seed).uniform(-1, 1, (inner.sum(), 3))
-    return V, T
 
 
 def thick_torus(nu=6, nv=5, layers=2, R=3.0, r0=0.6, r1=1.2):
