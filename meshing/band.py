@@ -74,11 +74,11 @@ from functools import cached_property
 
 import numpy as np
 
-from dec._validate import as_index_array, as_int, as_points, as_real
+from dec._validate import as_int, as_real
 from dec.complex import SimplicialComplex
 from dec.errors import TopologyError
 from dec.primitives import kuhn_grid
-from meshing.marching import LevelSetMesh, marching_tets
+from meshing.marching import LevelSetMesh, _check_inputs, marching_tets
 
 __all__ = ["GUDHI_MAX_TETS", "SNAP", "Band", "band_from_arrays", "tet_band"]
 
@@ -918,28 +918,9 @@ def band_from_arrays(V, T, values, level: float = 0.0, *, snap: float | bool = F
     dec.TopologyError
         As in :func:`tet_band`.
     """
-    Vc = as_points(V, "V", dim=3)
-    Tc = as_index_array(T, "T", width=4)
+    # the same checks as marching_tets (shapes, index range, repeated vertices, NaN values)
+    Vc, Tc, vals, level = _check_inputs(V, T, values, level)
     n = len(Vc)
-    if len(Tc) == 0:
-        raise ValueError("T is empty (shape (0, 4)); give at least one tetrahedron")
-    if Tc.max() >= n:
-        row = int(np.nonzero((Tc >= n).any(axis=1))[0][0])
-        raise ValueError(f"T row {row} {Tc[row].tolist()} has a vertex index >= {n} (V has {n} "
-                         "rows)")
-    arr = np.asarray(values)
-    if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.floating)
-                                 or np.issubdtype(arr.dtype, np.integer)):
-        raise ValueError(f"values must be a real array, got dtype {arr.dtype}")
-    if arr.shape != (n,):
-        raise ValueError(f"values must have shape ({n},) (one per row of V), got {arr.shape}")
-    vals = np.array(arr, dtype=np.float64)
-    bad = ~np.isfinite(vals)
-    if bad.any():
-        i = int(np.nonzero(bad)[0][0])
-        raise ValueError(f"values is {vals[i]} at vertex {i} (point {Vc[i].tolist()}); "
-                         f"{int(bad.sum())} non-finite value(s), values must be finite")
-    level = _real_arg("level", level)
     eps = _snap_arg(snap)
     if rings is not None:
         rings = _int_arg("rings", rings, 0, 50)
@@ -947,12 +928,6 @@ def band_from_arrays(V, T, values, level: float = 0.0, *, snap: float | bool = F
         genus = _int_arg("genus", genus, 0)
     if betti not in ("auto", "gudhi", "duality"):
         raise ValueError(f"betti must be 'auto', 'gudhi' or 'duality', got {betti!r}")
-    srt = np.sort(Tc, axis=1)
-    rep = (srt[:, 1:] == srt[:, :-1]).any(axis=1)
-    if rep.any():
-        row = int(np.nonzero(rep)[0][0])
-        raise ValueError(f"T row {row} repeats a vertex: {Tc[row].tolist()}")
-
     t0 = time.perf_counter()
     vol = _signed_volumes(Vc, Tc)
     scale = float(np.abs(vol).max())
