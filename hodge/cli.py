@@ -47,6 +47,12 @@ def _topology_report(V, S) -> dict:
     return report
 
 
+def _print_report(title: str, rows: dict, timings: dict) -> None:
+    """A decomposition report: the table of rows, then the time of each stage."""
+    _print_table(title, rows)
+    print("  time per stage (s): " + ", ".join(f"{k} {v:.3f}" for k, v in timings.items()))
+
+
 def _print_table(title: str, report: dict) -> None:
     print(title)
     width = max(len(k) for k in report)
@@ -173,9 +179,7 @@ def _print_decomposition(title: str, rep: dict) -> bool:
         "harmonic residual (off span)": f"{rep['harmonic_residual']:.2e}",
         "solver backend": rep["backend"],
     }
-    _print_table(title, rows)
-    print("  time per stage (s): " + ", ".join(f"{k} {v:.3f}"
-                                              for k, v in rep["timings"].items()))
+    _print_report(title, rows, rep["timings"])
     return ok
 
 
@@ -271,9 +275,7 @@ def _print_implicit(title: str, rep: dict) -> bool:
         "tangential residual": f"{rep['tangential_residual']:.2e}",
         "solver backend": rep["backend"],
     }
-    _print_table(title, rows)
-    print("  time per stage (s): " + ", ".join(f"{k} {v:.3f}"
-                                              for k, v in rep["timings"].items()))
+    _print_report(title, rows, rep["timings"])
     return ok
 
 
