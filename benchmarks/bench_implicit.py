@@ -134,8 +134,10 @@ def run_reference(shape: str, target: float) -> dict:
     """Sparse and dense decomposition of the same field on the same band, compared."""
     import numpy as np
 
+    sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))
+    from oracle.implicit_reference import ReferenceImplicit
+
     from hodge.implicit import ImplicitDecomposer
-    from hodge.reference import ReferenceImplicit
 
     band, res, _, _ = _band(shape, target)
     v1, _ = _fields(len(band.T))

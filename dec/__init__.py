@@ -1,10 +1,14 @@
 """Discrete exterior calculus: simplicial complexes, cochains, Hodge stars, Laplacians,
 cohomology generators and sparse solvers. See docs/conventions.md for every sign rule."""
 
-from dec.errors import SolverError, TopologyError  # isort: skip
-from dec.complex import SimplicialComplex  # isort: skip
+# Imports inside dec go one way (checked by tests/test_imports.py): complex imports cohomology,
+# laplacian and metric; those import only each other (laplacian -> metric), _validate, errors
+# and solvers, never complex; no module of dec imports this package, hodge or meshing. So the
+# order below does not matter.
 from dec.cochain import Cochain
 from dec.cohomology import cohomology_basis, cohomology_generators
+from dec.complex import SimplicialComplex
+from dec.errors import SolverError, TopologyError
 from dec.laplacian import laplacian, laplacian_parts
 from dec.metric import dual_volumes, non_positive_star_entries, star, star_inverse, volumes
 

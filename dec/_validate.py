@@ -52,17 +52,47 @@ def as_points(a, name: str = "V", *, dim: int | None = None) -> np.ndarray:
     return out
 
 
-def as_values(a, name: str, rows: int) -> np.ndarray:
-    """Return a read-only float64 copy of cochain values with ``rows`` rows, finite."""
-    arr = np.asarray(a)
+def _require_real(arr: np.ndarray, name: str) -> None:
+    """Refuse a bool, complex, object or string dtype (the message of every field check)."""
     if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.floating)
                                  or np.issubdtype(arr.dtype, np.integer)):
         raise ValueError(f"{name} must be a real array, got dtype {arr.dtype}")
+
+
+def as_field(a, name: str, rows: int, width: int | None = None, *,
+             what: str = "face") -> np.ndarray:
+    """Return a new float64 array of a field with one row per ``what`` (face, tet, vertex...).
+
+    The input must have a real (integer or floating, not bool or complex) dtype and shape
+    ``(rows,)`` when ``width`` is None (a scalar per element), else ``(rows, width)`` (a vector
+    per element), and be finite. The result is always a fresh writable copy, never a view of
+    ``a`` (which is not modified). Messages name the expected shape, e.g. ``field must have
+    shape (12, 3) (one vector per face), got (3, 12)``, and the first bad element, e.g.
+    ``field has NaN or inf (first at face 7)``.
+    """
+    arr = np.asarray(a)
+    _require_real(arr, name)
+    shape = (rows,) if width is None else (rows, width)
+    if arr.shape != shape:
+        per = f"one value per {what}" if width is None else f"one vector per {what}"
+        raise ValueError(f"{name} must have shape {shape} ({per}), got {arr.shape}")
+    out = np.array(arr, dtype=np.float64, copy=True)
+    bad = ~np.isfinite(out)
+    if bad.ndim == 2:
+        bad = bad.any(axis=1)
+    if bad.any():
+        raise ValueError(f"{name} has NaN or inf (first at {what} {int(np.argmax(bad))})")
+    return out
+
+
+def as_values(a, name: str, rows: int) -> np.ndarray:
+    """Return a read-only float64 copy of cochain values with ``rows`` rows, finite
+    (:func:`as_field` with any number of columns)."""
+    arr = np.asarray(a)
+    _require_real(arr, name)
     if arr.ndim not in (1, 2) or arr.shape[0] != rows:
         raise ValueError(f"{name} must have shape ({rows},) or ({rows}, c), got {arr.shape}")
-    out = np.array(arr, dtype=np.float64, copy=True)
-    if not np.isfinite(out).all():
-        raise ValueError(f"{name} contains NaN or inf")
+    out = as_field(arr, name, rows, arr.shape[1] if arr.ndim == 2 else None, what="simplex")
     out.setflags(write=False)
     return out
 
@@ -99,3 +129,54 @@ def as_real(name: str, value, *, positive: bool = False, allow_zero: bool = Fals
     if positive and (out < 0 or (out == 0 and not allow_zero)):
         raise ValueError(f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {value!r}")
     return out
+
+
+def is_prime(p: int) -> bool:
+    r"""True if the integer ``p`` is prime (trial division by :math:`2..\lfloor\sqrt p\rfloor`)."""
+    p = int(p)
+    if p < 2:
+        return False
+    return all(p % q for q in range(2, int(p ** 0.5) + 1))
+
+
+#: Attributes (with :class:`~dec.complex.SimplicialComplex` meaning) that :func:`as_complex`
+#: requires: the interface the operator modules use.
+COMPLEX_ATTRIBUTES = ("dim", "counts", "points", "simplices", "n_simplices", "index",
+                      "boundary", "d", "coface_count")
+
+
+def as_complex(sc, name: str = "sc", *, need_points: bool = False, error: type = ValueError):
+    """Return ``sc`` if it looks like a :class:`~dec.complex.SimplicialComplex`.
+
+    Duck-typed (no import of :mod:`dec.complex`, so that the operator modules do not import
+    the class that delegates to them): ``sc`` must have every attribute of
+    :data:`COMPLEX_ATTRIBUTES`. With ``need_points``, ``sc.points`` must not be None.
+
+    Parameters
+    ----------
+    sc : object
+    name : str
+        Name of the argument in the message.
+    need_points : bool
+        Require vertex coordinates.
+    error : type, default ValueError
+        Exception raised for a non-complex (the metric operators and cochains raise
+        ``ValueError``, :mod:`dec.cohomology` ``TypeError``).
+
+    Raises
+    ------
+    ValueError or error
+        ``"<name> must be a SimplicialComplex, got <type>"`` (naming the missing attributes
+        when ``sc`` has ``dim`` and ``simplices``); ``ValueError`` when ``need_points`` and
+        there are no coordinates.
+    """
+    missing = [a for a in COMPLEX_ATTRIBUTES if not hasattr(sc, a)]
+    if missing:
+        # an object with a dimension and simplices is a complex-like attempt: say what it lacks
+        extra = f" (it has no attribute {', '.join(repr(a) for a in missing)})" \
+            if hasattr(sc, "dim") and hasattr(sc, "simplices") else ""
+        raise error(f"{name} must be a SimplicialComplex, got {type(sc).__name__}{extra}")
+    if need_points and sc.points is None:
+        raise ValueError("this operator needs vertex coordinates: "
+                         "SimplicialComplex(simplices, points=V)")
+    return sc

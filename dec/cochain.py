@@ -25,11 +25,14 @@ Examples
 from __future__ import annotations
 
 import numbers
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dec._validate import as_values
-from dec.complex import SimplicialComplex
+from dec._validate import as_complex, as_values
+
+if TYPE_CHECKING:
+    from dec.complex import SimplicialComplex
 
 __all__ = ["Cochain"]
 
@@ -56,8 +59,7 @@ class Cochain:
     __array_priority__ = 100
 
     def __init__(self, complex: SimplicialComplex, degree: int, values) -> None:
-        if not isinstance(complex, SimplicialComplex):
-            raise ValueError(f"complex must be a SimplicialComplex, got {type(complex).__name__}")
+        as_complex(complex, "complex")
         if not isinstance(degree, (int, np.integer)) or not 0 <= degree <= complex.dim:
             raise ValueError(f"degree must be an integer in [0, {complex.dim}], got {degree!r}")
         self.complex = complex

@@ -50,7 +50,7 @@ BFS parent). The leftover edges :math:`L = E \setminus (T \cup C)` number
 
 an upper triangular square system in dual-BFS order (parents first) with diagonal
 :math:`d_1[t, \pi(t)] = \pm 1`, solved by one sparse triangular solve
-(:func:`scipy.sparse.linalg.spsolve_triangular`) for all generators at once: exact integers.
+(:func:`dec.solvers.triangular_solve`) for all generators at once: exact integers.
 The equation of each root triangle is implied by the others on an orientable component (the
 consistently signed sum of all equations of a component is zero), and is verified.
 
@@ -78,7 +78,7 @@ the closedness rows :math:`K` give the square system
 
 .. math:: d_1[K, P]\, w_P = - d_1[K, l],
 
-solved with one SuperLU factorisation (:func:`scipy.sparse.linalg.splu`, COLAMD ordering) for
+solved with one SuperLU factorisation (:func:`dec.solvers.lu_factor`, COLAMD ordering) for
 all :math:`b_1` right-hand sides. This also shows that a closed cochain vanishing on
 :math:`T \cup L` vanishes. The remaining (positive) triangles are implied when
 :math:`\operatorname{rank}_{\mathbb{Q}} \partial_2 = \operatorname{rank}_{\mathbb{Z}/p}
@@ -119,14 +119,18 @@ import gc
 from dataclasses import dataclass, field
 from itertools import chain
 from operator import itemgetter
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 from scipy.sparse import csgraph
 
-from dec.complex import SimplicialComplex, _is_prime
+from dec._validate import as_complex, is_prime
 from dec.errors import SolverError, TopologyError
+from dec.solvers import lu_factor, triangular_solve
+
+if TYPE_CHECKING:
+    from dec.complex import SimplicialComplex
 
 __all__ = [
     "LARGE_PRIME",
@@ -267,8 +271,7 @@ def cohomology_generators(sc: SimplicialComplex, k: int = 1, method: str = "auto
     ``generator_edges``, ``tree_edges``, the ``method`` used, the Betti numbers per field and
     the closedness ``residual``.
     """
-    if not isinstance(sc, SimplicialComplex):
-        raise TypeError(f"sc must be a SimplicialComplex, got {type(sc).__name__}")
+    sc = as_complex(sc, "sc", error=TypeError)
     if isinstance(k, bool) or not isinstance(k, (int, np.integer)):
         raise TypeError(f"k must be an integer, got {k!r}")
     if k != 1:
@@ -276,7 +279,7 @@ def cohomology_generators(sc: SimplicialComplex, k: int = 1, method: str = "auto
             f"cohomology_basis is implemented for k = 1 only (got k = {k}); H^0 is spanned by "
             "the indicator cochains of the connected components (sc.connected_components())")
     if isinstance(prime, bool) or not isinstance(prime, (int, np.integer)) \
-            or not 2 < prime <= _MAX_PRIME or not _is_prime(int(prime)):
+            or not 2 < prime <= _MAX_PRIME or not is_prime(int(prime)):
         raise ValueError(f"prime must be an odd prime <= {_MAX_PRIME}, got {prime!r}")
     prime = int(prime)
     if method not in METHODS:
@@ -491,8 +494,7 @@ def _tree_cotree(sc: SimplicialComplex, forest: _Forest, check_betti: bool, prim
     W[gens, np.arange(len(gens))] = 1.0
     if len(gens) and len(tt):
         rhs = -(rows[:, gens].toarray())
-        X = spla.spsolve_triangular(M, rhs, lower=False)
-        X = np.asarray(X).reshape(len(tt), len(gens))
+        X = triangular_solve(M, rhs, lower=False).reshape(len(tt), len(gens))
         W[cot] = _snap(X)
     return W, gens, betti
 
@@ -570,10 +572,10 @@ def _general(sc: SimplicialComplex, forest: _Forest, check_betti: bool, prime: i
         A = rows[:, killed].tocsc()
         rhs = -(rows[:, gens].toarray())
         try:
-            lu = spla.splu(A)
-        except RuntimeError as exc:  # pragma: no cover - invertible by the pairing argument
+            lu = lu_factor(A)
+        except SolverError as exc:  # pragma: no cover - invertible by the pairing argument
             raise SolverError(f"the square system d1[K, P] is singular: {exc}") from exc
-        X = np.asarray(lu.solve(rhs)).reshape(len(killed), len(gens))
+        X = lu.solve(rhs).reshape(len(killed), len(gens))
         res = np.abs(A @ X - rhs).max()
         if not np.isfinite(res) or res > _RESIDUAL_TOL * max(1.0, np.abs(X).max()):
             raise SolverError(f"the sparse LU solve of d1[K, P] is inaccurate (residual "

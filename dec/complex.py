@@ -34,16 +34,15 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
-from dec._validate import as_index_array, as_points
+from dec import cohomology as _cohomology
+from dec import laplacian as _laplacian
+from dec import metric as _metric
+from dec._validate import as_index_array, as_int, as_points, is_prime
 from dec.errors import TopologyError
 
 __all__ = ["SimplicialComplex"]
 
-
-def _is_prime(p: int) -> bool:
-    if p < 2:
-        return False
-    return all(p % q for q in range(2, int(p ** 0.5) + 1))
+_is_prime = is_prime   # former private name, kept for old imports
 
 
 def _sort_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -141,6 +140,10 @@ class SimplicialComplex:
                     f"points has {pts.shape[0]} rows but the largest vertex label is "
                     f"{self._N - 1}; give one coordinate row per vertex label")
             self._points = pts
+        #: Original node labels when the complex was built by :meth:`from_networkx` from a
+        #: graph with labels other than non-negative integers (``node_labels[v]`` is the
+        #: label of vertex ``v``), else None.
+        self.node_labels: list | None = None
 
     # ------------------------------------------------------------------ input
     @staticmethod
@@ -381,6 +384,170 @@ class SimplicialComplex:
         M.sort_indices()
         return M
 
+    # ------------------------------------------------------------------ graphs (networkx)
+    def to_networkx(self):
+        r"""The 1-skeleton (vertices and edges) as an undirected :class:`networkx.Graph`.
+
+        Node ``v`` (a vertex label, Python int) carries ``index`` (its row in
+        ``simplices(0)``), ``position`` (a float64 copy of ``points[v]``, when the complex has
+        points) and ``label`` (``node_labels[v]``, when set by :meth:`from_networkx`). Edge
+        ``(a, b)`` with ``a < b`` carries ``index``, its row in ``simplices(1)``; edges have no
+        orientation. ``G.graph["simplices"]`` is :attr:`counts`. Nodes and edges are inserted
+        in row order.
+
+        Returns
+        -------
+        networkx.Graph
+            With ``n_0`` nodes and ``n_1`` edges.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> G = SimplicialComplex(np.array([[0, 1, 2], [1, 3, 2]])).to_networkx()
+        >>> sorted(G.edges), G.graph["simplices"]
+        ([(0, 1), (0, 2), (1, 2), (1, 3), (2, 3)], (4, 5, 2))
+        """
+        import networkx as nx
+
+        G = nx.Graph(simplices=self.counts)
+        labels = self.vertices.tolist()
+        attrs = [{"index": i} for i in range(len(labels))]
+        if self._points is not None:
+            P = np.array(self._points[self.vertices], dtype=np.float64)    # fresh copy
+            for i, a in enumerate(attrs):
+                a["position"] = P[i]
+        if self.node_labels is not None:
+            for a, v in zip(attrs, labels, strict=True):
+                a["label"] = self.node_labels[v]
+        G.add_nodes_from(zip(labels, attrs, strict=True))
+        if self._dim >= 1:
+            E = self._rows[1].tolist()
+            G.add_edges_from((a, b, {"index": i}) for i, (a, b) in enumerate(E))
+        return G
+
+    @classmethod
+    def from_networkx(cls, G, clique_dim: int = 2, points=None) -> SimplicialComplex:
+        r"""The clique (flag) complex of a graph, up to dimension ``clique_dim``.
+
+        .. math::
+
+            X_k(G) = \{\sigma \subseteq V(G) : 1 \le |\sigma| \le k + 1,\;
+            \{u, v\} \in E(G) \text{ for all } u \ne v \in \sigma\}
+
+        with ``k = clique_dim``: every clique of at most ``k + 1`` nodes is a simplex. The top
+        simplices are the maximal ones: the ``(k + 1)``-subsets of the larger maximal cliques
+        and the maximal cliques with at most ``k + 1`` nodes, so the result is non-pure
+        in general (an isolated node is a vertex, an edge in no triangle an edge).
+
+        The maximal cliques come from :func:`networkx.find_cliques` (Bron-Kerbosch; the
+        edges directly for ``clique_dim = 1``); the subsets, the faces and the lookup are
+        numpy. Measured on the graph of a triangulated torus (45,000 nodes, 135,000 edges):
+        0.35 s for ``find_cliques``, against 0.94 s for :func:`networkx.enumerate_all_cliques`
+        stopped at 3 nodes. (A graph can have exponentially many maximal cliques while its
+        truncated clique complex stays small, e.g. complete multipartite graphs; such graphs
+        are not the target here.)
+
+        Parameters
+        ----------
+        G : networkx.Graph
+            Undirected, no self-loops, no parallel edges (``DiGraph`` and ``MultiGraph`` are
+            refused). If every node is a non-negative integer, the nodes are the vertex
+            labels; otherwise the nodes are relabelled ``0 .. n-1`` in insertion order
+            (``list(G)``) and the original labels are kept in :attr:`node_labels`.
+        clique_dim : int, default 2
+            Largest simplex dimension, ``>= 1``.
+        points : (N, d) float array, optional
+            Vertex coordinates, indexed by vertex label (by insertion position after
+            relabelling). Default: the node attribute ``position`` if every node has one
+            (rows of labels that are not nodes are zero), else no points.
+
+        Returns
+        -------
+        SimplicialComplex
+            Of dimension at most ``clique_dim``; ``node_labels`` is set when relabelled.
+
+        Raises
+        ------
+        ValueError
+            ``G`` not a networkx graph, directed, a multigraph, empty or with a self-loop;
+            ``clique_dim`` not an integer ``>= 1``; positions of different lengths; bad
+            ``points``.
+
+        Examples
+        --------
+        >>> import networkx as nx
+        >>> SimplicialComplex.from_networkx(nx.cycle_graph(5)).betti_numbers()
+        [1, 1]
+        >>> sc = SimplicialComplex.from_networkx(nx.complete_graph(4), clique_dim=3)
+        >>> sc.counts, sc.betti_numbers()
+        ((4, 6, 4, 1), [1, 0, 0, 0])
+        """
+        import networkx as nx
+
+        if not isinstance(G, nx.Graph):
+            raise ValueError(f"G must be a networkx.Graph, got {type(G).__name__}")
+        if G.is_directed():
+            raise ValueError(f"G is a directed graph ({type(G).__name__}); a clique complex "
+                             "needs an undirected graph: pass G.to_undirected()")
+        if G.is_multigraph():
+            raise ValueError(f"G is a multigraph ({type(G).__name__}); parallel edges have no "
+                             "meaning in a simplicial complex: pass networkx.Graph(G)")
+        k = as_int("clique_dim", clique_dim, 1)
+        nodes = list(G)
+        if not nodes:
+            raise ValueError("G has no nodes; a complex needs at least one vertex")
+        loop = next(iter(nx.selfloop_edges(G)), None)
+        if loop is not None:
+            raise ValueError(
+                f"G has {nx.number_of_selfloops(G)} self-loop(s), the first at node "
+                f"{loop[0]!r}; a simplex needs distinct vertices: remove them with "
+                "G.remove_edges_from(list(networkx.selfloop_edges(G)))")
+        keep = all(isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+                   and v >= 0 for v in nodes)
+        ids = None if keep else {v: i for i, v in enumerate(nodes)}
+        if k == 1:
+            cliques = [(v,) for v, deg in G.degree() if deg == 0]
+            cliques.extend(G.edges())
+        else:
+            cliques = list(nx.find_cliques(G))
+        sizes = np.fromiter(map(len, cliques), np.int64, count=len(cliques))
+        flat = itertools.chain.from_iterable(cliques)
+        if ids is not None:
+            flat = map(ids.__getitem__, flat)
+        flat = np.fromiter(flat, np.int64, count=int(sizes.sum()))
+        start = np.cumsum(sizes) - sizes
+        arrays = []
+        for size in np.unique(sizes).tolist():
+            rows = flat[start[sizes == size, None] + np.arange(size)]
+            if size > k + 1:        # all (k+1)-subsets; shared ones are merged by the closure
+                sub = np.array(list(itertools.combinations(range(size), k + 1)))
+                rows = rows[:, sub].reshape(-1, k + 1)
+            arrays.append(rows)
+        if points is None:
+            labels = np.arange(len(nodes)) if ids else np.array(nodes, dtype=np.int64)
+            points = cls._positions(G, nodes, labels)
+        sc = cls(arrays, points=points)
+        sc.node_labels = None if keep else nodes
+        return sc
+
+    @staticmethod
+    def _positions(G, nodes: list, labels: np.ndarray) -> np.ndarray | None:
+        """(max label + 1, d) coordinates from the node attribute ``position``, or None if a
+        node has none."""
+        pos = [G.nodes[v].get("position") for v in nodes]
+        if any(p is None for p in pos):
+            return None
+        try:
+            P = np.array([np.asarray(p, dtype=np.float64).reshape(-1) for p in pos])
+        except (TypeError, ValueError):
+            raise ValueError("the node attribute 'position' must be a sequence of d real "
+                             "numbers, the same d for every node") from None
+        if P.ndim != 2:  # pragma: no cover - the reshape above makes every row 1D
+            raise ValueError("the node attribute 'position' must be 1D per node")
+        out = np.zeros((int(labels.max()) + 1, P.shape[1]))
+        out[labels] = P
+        return out
+
     # ------------------------------------------------------------------ topology
     def to_simplex_tree(self):
         """A :class:`gudhi.SimplexTree` holding the maximal simplices (filtration 0)."""
@@ -407,7 +574,7 @@ class SimplicialComplex:
             A prime (2, 3, 5, ...). Fields 2 and 3 differ on non-orientable spaces with
             torsion (Klein bottle: [1, 2, 1] vs [1, 1, 0]).
         """
-        if not isinstance(field, (int, np.integer)) or not _is_prime(int(field)):
+        if not isinstance(field, (int, np.integer)) or not is_prime(int(field)):
             raise ValueError(f"field must be a prime number, got {field!r}")
         field = int(field)
         if field not in self._betti_cache:
@@ -625,7 +792,9 @@ class SimplicialComplex:
         if rows.shape[1] > 1:
             neg = signs < 0
             rows[neg, 0], rows[neg, 1] = rows[neg, 1].copy(), rows[neg, 0].copy()
-        return SimplicialComplex(rows, points=self._points)
+        out = SimplicialComplex(rows, points=self._points)
+        out.node_labels = self.node_labels
+        return out
 
     def is_consistently_oriented(self) -> bool:
         """True if the input orientation of the top simplices is already consistent."""
@@ -664,7 +833,9 @@ class SimplicialComplex:
         rows = self.boundary_faces()
         if len(rows) == 0:
             raise ValueError("the complex is closed: its boundary is empty")
-        return SimplicialComplex(rows, points=self._points)
+        out = SimplicialComplex(rows, points=self._points)
+        out.node_labels = self.node_labels
+        return out
 
     def n_boundary_components(self) -> int:
         """Number of connected components of the boundary (0 if closed); for a surface, the
@@ -714,21 +885,15 @@ class SimplicialComplex:
     def cohomology_basis(self, k: int = 1, **kwargs) -> np.ndarray:
         """``(n_1, b_1)`` closed, non-exact 1-cochains forming a basis of
         :math:`H^1(K; \\mathbb{R})`; see :func:`dec.cohomology.cohomology_basis`."""
-        from dec.cohomology import cohomology_basis
-
-        return cohomology_basis(self, k, **kwargs)
+        return _cohomology.cohomology_basis(self, k, **kwargs)
 
     def star(self, k: int, kind: str = "barycentric"):
         """Hodge star of degree ``k`` (needs ``points``); see :func:`dec.metric.star`."""
-        from dec.metric import star
-
-        return star(self, k, kind)
+        return _metric.star(self, k, kind)
 
     def laplacian(self, k: int, kind: str = "barycentric"):
         """Weak Hodge Laplacian of degree ``k``; see :func:`dec.laplacian.laplacian`."""
-        from dec.laplacian import laplacian
-
-        return laplacian(self, k, kind)
+        return _laplacian.laplacian(self, k, kind)
 
     def summary(self) -> dict:
         """Counts and topology as a plain dict (used by ``hodge topology --json``)."""

@@ -24,10 +24,11 @@ non-orientable surface: compare with ``sc.betti_numbers(field=3)`` there).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import scipy.sparse as sp
 
-from dec.complex import SimplicialComplex
 from dec.metric import (
     _STAR_KINDS,
     StarKind,
@@ -37,6 +38,9 @@ from dec.metric import (
     star,
     star_inverse,
 )
+
+if TYPE_CHECKING:
+    from dec.complex import SimplicialComplex
 
 __all__ = ["laplacian", "laplacian_parts"]
 

@@ -28,12 +28,15 @@ from __future__ import annotations
 
 import itertools
 import math
-from typing import Literal, get_args
+from typing import TYPE_CHECKING, Literal, get_args
 
 import numpy as np
 import scipy.sparse as sp
 
-from dec.complex import SimplicialComplex
+from dec._validate import as_complex
+
+if TYPE_CHECKING:
+    from dec.complex import SimplicialComplex
 
 __all__ = [
     "DEGENERACY_RTOL",
@@ -94,12 +97,7 @@ def _check_degree(sc: SimplicialComplex, k) -> int:
 
 def _geometry(sc: SimplicialComplex) -> np.ndarray:
     """Check that ``sc`` is a pure, non-degenerate complex embedded in R^d; return points."""
-    if not isinstance(sc, SimplicialComplex):
-        raise ValueError(f"sc must be a SimplicialComplex, got {type(sc).__name__}")
-    pts = sc.points
-    if pts is None:
-        raise ValueError("this operator needs vertex coordinates: "
-                         "SimplicialComplex(simplices, points=V)")
+    pts = as_complex(sc, "sc", need_points=True).points
     n = sc.dim
     if n > pts.shape[1]:
         raise ValueError(f"the complex has dimension {n} but the points live in R^{pts.shape[1]}; "

@@ -18,6 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from dec._validate import as_int, as_real
+from dec.geometry import TINY, VANISH_RTOL, tet_signed_volumes, triangle_double_normals
 
 __all__ = [
     "genus_surface",
@@ -39,6 +40,10 @@ __all__ = [
 _PERMS = np.array([[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]])
 _PERM_SIGNS = np.array([1, -1, -1, 1, 1, -1])
 
+# genus_surface stops smoothing before a step that leaves some triangle with a projected area,
+# on its voxel face normal, below this fraction of its voxel area (flipped or nearly flat)
+_MIN_PROJECTED_AREA = 0.15
+
 
 # --------------------------------------------------------------------------- validation
 
@@ -57,12 +62,6 @@ _PERIODIC = "a periodic direction needs at least 3 cells to be a simplicial comp
 
 
 # --------------------------------------------------------------------------- helpers
-
-
-def _signed_volumes(V: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """Six times the signed volume of each tetrahedron."""
-    p = V[T]
-    return np.linalg.det(p[:, 1:] - p[:, :1])
 
 
 def _unique_edges(F: np.ndarray) -> np.ndarray:
@@ -121,11 +120,11 @@ def _kuhn_tets(cells, periodic, keep=None) -> np.ndarray:
 
 def _orient_tets(V: np.ndarray, T: np.ndarray, what: str) -> np.ndarray:
     """Flip all tets if the parametrisation reverses orientation; check all are positive."""
-    vol = _signed_volumes(V, T)
+    vol = tet_signed_volumes(V, T)
     if np.median(vol) < 0:
         T = T[:, [0, 2, 1, 3]]
         vol = -vol
-    tol = 1e-12 * max(float(np.abs(vol).max()), 1e-300)
+    tol = VANISH_RTOL * max(float(np.abs(vol).max()), TINY)
     if np.any(vol <= tol):
         raise ValueError(f"{what}: the grid is too coarse for the embedding "
                          f"({int(np.sum(vol <= tol))} tetrahedra are inverted or flat); "
@@ -365,7 +364,7 @@ def genus_surface(g, resolution=2, smooth=10):
         E = _unique_edges(F)
         n = len(V)
         deg = np.bincount(E.ravel(), minlength=n).astype(np.float64)
-        n0 = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
+        n0 = triangle_double_normals(V, F)
         a0 = np.linalg.norm(n0, axis=1)
         n0 /= a0[:, None]
         for _ in range(smooth):
@@ -375,9 +374,9 @@ def genus_surface(g, resolution=2, smooth=10):
                 np.add.at(nbr, E[:, 0], W[E[:, 1]])
                 np.add.at(nbr, E[:, 1], W[E[:, 0]])
                 W = W + lam * (nbr / deg[:, None] - W)
-            nn = np.cross(W[F[:, 1]] - W[F[:, 0]], W[F[:, 2]] - W[F[:, 0]])
+            nn = triangle_double_normals(W, F)
             # projected area on the voxel normal: > 0 (no flip), not small (no degeneracy)
-            if np.min(np.einsum("ij,ij->i", nn, n0) / a0) < 0.15:
+            if np.min(np.einsum("ij,ij->i", nn, n0) / a0) < _MIN_PROJECTED_AREA:
                 break
             V = W
     return np.ascontiguousarray(V, dtype=np.float64), F

@@ -1,13 +1,28 @@
 r"""Sparse linear solvers: the one module that calls ``scipy.sparse.linalg``.
 
-* :func:`spd_factor` factors a symmetric positive definite sparse matrix once and solves for
-  any number of right-hand sides. Backends, chosen once per factor and reported as
-  ``factor.backend``:
+One protocol, :class:`Factor` ("factor once, solve many right-hand sides"), and a registry of
+backends implementing it, each a class registered with :func:`register_backend`:
 
-  - ``"cholmod"``: CHOLMOD through scikit-sparse 0.4.16 (AMD ordering), when it imports;
-  - ``"scipy"``: SuperLU with the symmetric options (``permc_spec="MMD_AT_PLUS_A"``,
-    ``diag_pivot_thresh=0``, ``SymmetricMode``), always available. Measured 5.5x faster than
-    SuperLU defaults on the 1M-face vertex Laplacian (``shared/notes/perf_limits.md``).
+=============  =========  ==================================================================
+backend        kind       class
+=============  =========  ==================================================================
+``"cholmod"``  spd        :class:`CholmodFactor`: CHOLMOD through scikit-sparse 0.4.16, AMD
+                          ordering; only when ``sksparse.cholmod`` imports (priority 0)
+``"scipy"``    spd        :class:`SuperLUSPDFactor`: SuperLU with the symmetric options
+                          (``permc_spec="MMD_AT_PLUS_A"``, ``diag_pivot_thresh=0``,
+                          ``SymmetricMode``); always available (priority 10)
+``"superlu"``  general    :class:`SuperLUFactor`: SuperLU with partial pivoting and COLAMD
+                          ordering, for any square non-singular matrix (non-symmetric,
+                          indefinite, KKT systems); always available
+=============  =========  ==================================================================
+
+* :func:`spd_factor` factors a symmetric positive definite sparse matrix with the ``"spd"``
+  backend of lowest priority number that is available (or the one asked for), and
+  :func:`lu_factor` a general square sparse matrix with a ``"general"`` backend. The backend
+  is reported as ``factor.backend`` and the memory of the factor as ``factor.nbytes``.
+  SuperLU with the symmetric options was measured 5.5x faster than SuperLU with its defaults
+  on the vertex Laplacian of a 10^6-face triangle mesh (it factors ``A + A^T`` ordered by
+  minimum degree and never pivots off the diagonal, which an SPD matrix does not need).
 
 * :class:`SingularSPDSolver` solves ``A x = b`` for a symmetric positive semidefinite ``A``
   whose kernel is known to be spanned by the indicator vectors of given blocks (constants per
@@ -15,12 +30,47 @@ r"""Sparse linear solvers: the one module that calls ``scipy.sparse.linalg``.
   reduced SPD matrix is factored, and the result is shifted to zero mean per block. This is
   exact, not an ``eps * I`` regularisation.
 
+* :class:`PSDSolver`: a shifted factorisation plus iterative refinement for a semidefinite
+  matrix with an unknown kernel and a consistent right-hand side.
+
+* :func:`triangular_solve` solves a sparse triangular system (no factorisation needed).
+
 * :func:`cg` and :func:`lsqr` wrap the iterative solvers with today's keywords (``rtol``,
   ``atol``), check convergence and raise :class:`~dec.SolverError` with iterations and
   residual when they fail.
+
+Adding a backend
+----------------
+A new backend (an algebraic-multigrid preconditioned CG, a distributed direct solver, ...) is
+one class plus the decorator; nothing else changes, and every caller (``spd_factor``,
+:class:`SingularSPDSolver`, :class:`PSDSolver`, ``hodge``) can use it by name::
+
+    @register_backend("amg-cg", kind="spd", priority=20,
+                      available=lambda: importable("pyamg"))
+    class AMGFactor(BaseFactor):
+        def _factorize(self, A):            # A: validated (n, n) CSC float64, n >= 1
+            import pyamg
+            self._ml = pyamg.smoothed_aggregation_solver(A)
+            self._A = A
+        def _solve(self, B):                # B: C-contiguous float64, (n,) or (n, c)
+            ...                             # one preconditioned CG per column
+        def _factor_nbytes(self):
+            return sum(level.A.data.nbytes for level in self._ml.levels)
+
+:class:`BaseFactor` does the input checks, the empty matrix, the shape checks of the
+right-hand side and the NaN/inf check of every solution. A class that does not derive from it
+only has to satisfy :class:`Factor` and accept ``cls(A)``.
 """
 
 from __future__ import annotations
+
+import abc
+import importlib
+import itertools
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import cache
+from typing import ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 import scipy.sparse as sp
@@ -29,55 +79,504 @@ import scipy.sparse.linalg as spla
 from dec.errors import SolverError
 
 __all__ = [
+    "BYTES_PER_ENTRY",
+    "CG_RTOL",
+    "CONVERGENCE_SLACK",
+    "KINDS",
+    "LSQR_TOL",
+    "PSD_MAX_STEPS",
+    "PSD_RTOL",
+    "PSD_SHIFT",
+    "BaseFactor",
+    "CholmodFactor",
+    "Factor",
     "PSDSolver",
     "SPDFactor",
     "SingularSPDSolver",
+    "SuperLUFactor",
+    "SuperLUSPDFactor",
     "available_backends",
     "cg",
     "default_backend",
+    "importable",
     "lsqr",
+    "lu_factor",
+    "register_backend",
+    "registered_backends",
     "spd_factor",
+    "triangular_solve",
+    "unregister_backend",
 ]
 
+#: Kinds of backends: ``"spd"`` (symmetric positive definite matrices, :func:`spd_factor`) and
+#: ``"general"`` (any square non-singular matrix, :func:`lu_factor`).
+KINDS = ("spd", "general")
 
-def available_backends() -> list[str]:
-    """Backends that import on this machine, fastest first."""
-    out = []
+#: Bytes per stored entry of a sparse factor in the :attr:`Factor.nbytes` estimates: an 8-byte
+#: float64 value and a 4-byte row index (the column pointers are ignored).
+BYTES_PER_ENTRY = 12
+
+#: Default relative shift of :class:`PSDSolver`: ``delta = PSD_SHIFT * mean(|diag A|)``.
+PSD_SHIFT = 1e-10
+#: Default relative residual :math:`|b - A x| / |b|` that :class:`PSDSolver` must reach.
+PSD_RTOL = 1e-12
+#: Default maximum number of refinement steps of :class:`PSDSolver`.
+PSD_MAX_STEPS = 30
+#: Default relative residual of :func:`cg`.
+CG_RTOL = 1e-10
+#: Default ``atol`` and ``btol`` of :func:`lsqr`.
+LSQR_TOL = 1e-12
+#: :func:`cg` raises when the true relative residual exceeds ``CONVERGENCE_SLACK * rtol``
+#: (CG's recursive residual drifts from the true one by a small factor).
+CONVERGENCE_SLACK = 10.0
+
+
+# ---------------------------------------------------------------------- the protocol
+@runtime_checkable
+class Factor(Protocol):
+    """A factorisation of a sparse square matrix ``A``: factor once, solve many times.
+
+    Attributes
+    ----------
+    backend : str
+        Name of the registered backend that built it (``"cholmod"``, ``"scipy"``,
+        ``"superlu"``, ...).
+    shape : tuple of int
+        ``(n, n)``, the shape of ``A``.
+    nbytes : int
+        Best estimate of the memory held by the factor, in bytes (:data:`BYTES_PER_ENTRY` per
+        stored entry of the triangular factors).
+    """
+
+    backend: str
+    shape: tuple[int, int]
+
+    @property
+    def nbytes(self) -> int:  # pragma: no cover - protocol
+        """Memory of the factor in bytes (best estimate)."""
+        ...
+
+    def solve(self, B) -> np.ndarray:  # pragma: no cover - protocol
+        """Solve ``A X = B`` for ``B`` of shape ``(n,)`` or ``(n, c)``."""
+        ...
+
+
+# ---------------------------------------------------------------------- the registry
+@dataclass(frozen=True)
+class _Backend:
+    name: str
+    kind: str
+    cls: type
+    priority: int
+    available: Callable[[], bool]
+    order: int                      # registration order, breaks priority ties
+
+
+_BACKENDS: dict[str, dict[str, _Backend]] = {kind: {} for kind in KINDS}
+
+
+def _check_kind(kind) -> str:
+    if not isinstance(kind, str) or kind not in KINDS:
+        raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+    return kind
+
+
+def register_backend(name: str, *, kind: str = "spd", priority: int = 100,
+                     available: Callable[[], bool] | None = None, replace: bool = False):
+    """Class decorator registering a solver backend under ``name``.
+
+    The class must build a :class:`Factor` from ``cls(A)`` (``A`` any square scipy.sparse
+    matrix); deriving from :class:`BaseFactor` gives the input checks for free. The decorator
+    sets the class attributes ``backend = name`` and ``kind = kind`` and returns the class
+    unchanged otherwise.
+
+    Parameters
+    ----------
+    name : str
+        Backend name, as passed to ``spd_factor(A, backend=name)`` and reported in
+        ``factor.backend``.
+    kind : {"spd", "general"}
+        ``"spd"``: symmetric positive definite matrices (:func:`spd_factor`, the solvers built
+        on it); ``"general"``: any square non-singular matrix (:func:`lu_factor`).
+    priority : int, default 100
+        Lower is preferred: the default backend of a kind is the available one with the lowest
+        priority (ties: first registered).
+    available : callable, optional
+        ``available() -> bool``: whether the backend works on this machine (e.g.
+        ``lambda: importable("sksparse.cholmod")``). Default: always available.
+    replace : bool, default False
+        Allow replacing a backend already registered under the same kind and name.
+
+    Returns
+    -------
+    callable
+        The decorator.
+
+    Raises
+    ------
+    ValueError
+        Bad ``name``, ``kind`` or ``priority``, a name already taken (without ``replace``),
+        or a class without a ``solve`` method.
+
+    Examples
+    --------
+    >>> @register_backend("dense-demo", kind="general", priority=1000)
+    ... class DenseFactor(BaseFactor):
+    ...     def _factorize(self, A):
+    ...         self._inv = np.linalg.inv(A.toarray())
+    ...     def _solve(self, B):
+    ...         return self._inv @ B
+    ...     def _factor_nbytes(self):
+    ...         return self._inv.nbytes
+    >>> lu_factor(sp.eye(2).tocsc(), backend="dense-demo").solve(np.ones(2)).tolist()
+    [1.0, 1.0]
+    >>> _ = unregister_backend("dense-demo", kind="general")
+    """
+    if not isinstance(name, str) or not name:
+        raise ValueError(f"backend name must be a non-empty string, got {name!r}")
+    kind = _check_kind(kind)
+    if isinstance(priority, bool) or not isinstance(priority, (int, np.integer)):
+        raise ValueError(f"priority must be an integer, got {priority!r}")
+    if available is None:
+        available = _always
+    if not callable(available):
+        raise ValueError(f"available must be a callable returning bool, got {available!r}")
+
+    def decorate(cls):
+        if not isinstance(cls, type) or not callable(getattr(cls, "solve", None)):
+            raise ValueError(f"backend {name!r} must be a class with a solve(B) method, got "
+                             f"{cls!r}")
+        table = _BACKENDS[kind]
+        if name in table and not replace and table[name].cls is not cls:
+            raise ValueError(f"a {kind} backend named {name!r} is already registered "
+                             f"({table[name].cls.__name__}); pass replace=True to replace it")
+        order = table[name].order if name in table else next(_ORDER)
+        table[name] = _Backend(name, kind, cls, int(priority), available, order)
+        cls.backend = name
+        cls.kind = kind
+        return cls
+
+    return decorate
+
+
+def unregister_backend(name: str, *, kind: str = "spd") -> type:
+    """Remove a registered backend; returns its class. Raises ValueError if unknown."""
+    table = _BACKENDS[_check_kind(kind)]
+    if name not in table:
+        raise ValueError(f"no {kind} backend named {name!r}; registered: {sorted(table)}")
+    return table.pop(name).cls
+
+
+_ORDER = itertools.count()
+
+
+def _always() -> bool:
+    return True
+
+
+@cache
+def importable(module: str) -> bool:
+    """True if ``import module`` succeeds (cached: a failed import is retried only once per
+    process). For the ``available=`` argument of :func:`register_backend`."""
     try:
-        import sksparse.cholmod  # noqa: F401
-
-        out.append("cholmod")
+        importlib.import_module(module)
     except ImportError:
-        pass
-    out.append("scipy")
-    return out
+        return False
+    return True
 
 
-def default_backend() -> str:
+def _ranked(kind: str) -> list[_Backend]:
+    return sorted(_BACKENDS[_check_kind(kind)].values(), key=lambda b: (b.priority, b.order))
+
+
+def registered_backends(kind: str = "spd") -> list[str]:
+    """Names of every registered backend of ``kind``, installed or not, preferred first."""
+    return [b.name for b in _ranked(kind)]
+
+
+def available_backends(kind: str = "spd") -> list[str]:
+    """Backends of ``kind`` that work on this machine, preferred (fastest) first.
+
+    For ``kind="spd"`` this is ``["cholmod", "scipy"]`` with scikit-sparse installed and
+    ``["scipy"]`` without; for ``kind="general"``, ``["superlu"]``.
+    """
+    return [b.name for b in _ranked(kind) if b.available()]
+
+
+def default_backend(kind: str = "spd") -> str:
     """The backend used when none is asked for (the first of :func:`available_backends`)."""
-    return available_backends()[0]
+    names = available_backends(kind)
+    if not names:  # pragma: no cover - SuperLU is always registered
+        raise ValueError(f"no {kind} backend is available; registered: "
+                         f"{registered_backends(kind)}")
+    return names[0]
 
 
-def _check_square(A, name: str = "A") -> sp.csc_matrix:
+def _lookup(kind: str, backend: str | None) -> _Backend:
+    if backend is None:
+        backend = default_backend(kind)
+    table = _BACKENDS[kind]
+    if not isinstance(backend, str) or backend not in table:
+        raise ValueError(f"backend must be one of {registered_backends(kind)} for {kind} "
+                         f"matrices, got {backend!r}")
+    entry = table[backend]
+    if not entry.available():
+        raise ValueError(f"backend {backend!r} is not installed here; available: "
+                         f"{available_backends(kind)}")
+    return entry
+
+
+# ---------------------------------------------------------------------- validation
+def _check_square(A, name: str = "A", fmt: str = "csc") -> sp.csc_matrix | sp.csr_matrix:
+    """Validate a square sparse matrix; return it as float64 CSC (or CSR), sharing the data
+    of an input that already has that format and dtype (never modified)."""
     if not sp.issparse(A):
         raise ValueError(f"{name} must be a scipy.sparse matrix, got {type(A).__name__}")
-    if A.shape[0] != A.shape[1]:
+    if A.ndim != 2 or A.shape[0] != A.shape[1]:
         raise ValueError(f"{name} must be square, got shape {A.shape}")
-    A = sp.csc_matrix(A, dtype=np.float64)
+    A = (sp.csr_matrix if fmt == "csr" else sp.csc_matrix)(A, dtype=np.float64)
+    if not A.has_canonical_format:       # the backends sort indices in place: not the input's
+        A = A.copy()
+        A.sum_duplicates()
     if A.nnz and not np.isfinite(A.data).all():
         raise ValueError(f"{name} contains NaN or inf")
     return A
 
 
+def _check_rhs(B, n: int) -> np.ndarray:
+    B = np.asarray(B, dtype=np.float64)
+    if B.ndim not in (1, 2) or B.shape[0] != n:
+        raise ValueError(f"right-hand side must have shape ({n},) or ({n}, c), got {B.shape}")
+    return B
+
+
+def _check_solution(X: np.ndarray) -> np.ndarray:
+    if not np.isfinite(X).all():
+        raise SolverError("the solve produced NaN or inf (singular matrix?)")
+    return X
+
+
+# ---------------------------------------------------------------------- backends
+class BaseFactor(abc.ABC):
+    """Base class of the direct backends: validation common to all, three hooks to write.
+
+    ``BaseFactor(A)`` checks that ``A`` is a square scipy.sparse matrix with finite entries,
+    converts it to CSC float64 (the caller's matrix is not modified) and, unless ``n = 0``,
+    calls ``self._factorize(A)``. :meth:`solve` checks the right-hand side, calls
+    ``self._solve(B)`` with a C-contiguous float64 copy and checks that the solution is
+    finite. A subclass implements:
+
+    * ``_factorize(A)``: factor the validated ``(n, n)`` CSC float64 matrix (``n >= 1``);
+      raise :class:`~dec.SolverError` if it cannot be factored;
+    * ``_solve(B)``: return :math:`A^{-1} B` for ``B`` of shape ``(n,)`` or ``(n, c)``;
+    * ``_factor_nbytes()``: memory of the factor in bytes (called once, on the first access
+      of :attr:`nbytes`, so it may be expensive).
+    """
+
+    backend: str = ""
+    kind: str = ""
+
+    def __init__(self, A) -> None:
+        A = _check_square(A)
+        self.shape: tuple[int, int] = (int(A.shape[0]), int(A.shape[1]))
+        self._nbytes: int | None = None
+        if self.shape[0] == 0:
+            self._nbytes = 0
+            return
+        self._factorize(A)
+
+    @abc.abstractmethod
+    def _factorize(self, A: sp.csc_matrix) -> None:
+        """Factor the validated matrix (``n >= 1``)."""
+
+    @abc.abstractmethod
+    def _solve(self, B: np.ndarray) -> np.ndarray:
+        """``A^{-1} B`` for a C-contiguous float64 ``B``."""
+
+    @abc.abstractmethod
+    def _factor_nbytes(self) -> int:
+        """Memory of the factor in bytes."""
+
+    @property
+    def nbytes(self) -> int:
+        """Memory of the factor in bytes (best estimate; 0 for an empty matrix)."""
+        if self._nbytes is None:
+            self._nbytes = int(self._factor_nbytes())
+        return self._nbytes
+
+    def solve(self, B) -> np.ndarray:
+        """Solve ``A X = B`` for a vector ``(n,)`` or a block ``(n, c)`` of right-hand sides.
+
+        Raises
+        ------
+        ValueError
+            ``B`` of the wrong shape.
+        SolverError
+            The solution has NaN or inf entries (a singular matrix that factored).
+        """
+        B = _check_rhs(B, self.shape[0])
+        if self.shape[0] == 0:
+            return np.zeros_like(B)
+        X = np.asarray(self._solve(np.ascontiguousarray(B)))
+        if X.shape != B.shape:
+            X = X.reshape(B.shape)
+        return _check_solution(X)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(backend={self.backend!r}, shape={self.shape})"
+
+
+@register_backend("cholmod", kind="spd", priority=0,
+                  available=lambda: importable("sksparse.cholmod"))
+class CholmodFactor(BaseFactor):
+    r"""Sparse Cholesky :math:`P A P^T = L L^T` with CHOLMOD (scikit-sparse), AMD ordering.
+
+    ``sksparse.cholmod.analyze(A, ordering_method="amd").cholesky(A)``; only the lower
+    triangle of ``A`` is read, so ``A`` must be symmetric.
+
+    Raises
+    ------
+    SolverError
+        ``A`` is not positive definite (``CholmodNotPositiveDefiniteError``).
+    """
+
+    def _factorize(self, A: sp.csc_matrix) -> None:
+        from sksparse.cholmod import CholmodNotPositiveDefiniteError, analyze
+
+        try:
+            self._factor = analyze(A, ordering_method="amd").cholesky(A)
+        except CholmodNotPositiveDefiniteError as exc:
+            raise SolverError(f"matrix is not positive definite: {exc}") from exc
+
+    def _solve(self, B: np.ndarray) -> np.ndarray:
+        return self._factor(B)
+
+    def _factor_nbytes(self) -> int:
+        # L() extracts the factor as a scipy matrix (about 20% of the factorisation time on a
+        # 2D Laplacian, and a temporary copy of L), hence computed on first use only
+        return int(self._factor.L().nnz) * BYTES_PER_ENTRY
+
+
+class _SuperLUBase(BaseFactor):
+    """SuperLU ``P_r A P_c = L U`` with the keyword arguments of ``_options``."""
+
+    _options: ClassVar[dict] = {}
+
+    def _factorize(self, A: sp.csc_matrix) -> None:
+        try:
+            self._lu = spla.splu(A, **self._options)
+        except RuntimeError as exc:
+            raise SolverError(f"matrix is singular: {exc}") from exc
+
+    def _solve(self, B: np.ndarray) -> np.ndarray:
+        return self._lu.solve(B)
+
+    def _factor_nbytes(self) -> int:
+        # SuperLU's own count of stored entries of L and U (supernodal storage, including the
+        # explicit zeros of dense supernodes); reading it copies nothing, unlike lu.L / lu.U
+        return int(self._lu.nnz) * BYTES_PER_ENTRY
+
+
+@register_backend("scipy", kind="spd", priority=10)
+class SuperLUSPDFactor(_SuperLUBase):
+    r"""SuperLU with the options for a symmetric positive definite matrix.
+
+    ``splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+    options={"SymmetricMode": True})``: minimum degree ordering of :math:`A + A^T` applied
+    symmetrically and no off-diagonal pivoting, so :math:`P A P^T = L U` with
+    :math:`U = D L^T`. 5.5x faster than the SuperLU defaults on the vertex Laplacian of a
+    10^6-face mesh.
+
+    Raises
+    ------
+    SolverError
+        ``A`` is exactly singular.
+    """
+
+    _options: ClassVar[dict] = {"permc_spec": "MMD_AT_PLUS_A", "diag_pivot_thresh": 0.0,
+                                "options": {"SymmetricMode": True}}
+
+
+@register_backend("superlu", kind="general", priority=10)
+class SuperLUFactor(_SuperLUBase):
+    r"""SuperLU with partial pivoting for a general square matrix: :math:`P_r A P_c = L U`.
+
+    ``splu(A, permc_spec="COLAMD")`` (scipy's defaults): for non-symmetric or indefinite
+    matrices (KKT systems, the square cohomology systems of :mod:`dec.cohomology`).
+
+    Raises
+    ------
+    SolverError
+        ``A`` is exactly singular.
+    """
+
+    _options: ClassVar[dict] = {"permc_spec": "COLAMD"}
+
+
+# ---------------------------------------------------------------------- factories
+def spd_factor(A, backend: str | None = None) -> Factor:
+    """Factor a sparse symmetric positive definite matrix once, for many solves.
+
+    Parameters
+    ----------
+    A : (n, n) scipy.sparse matrix
+        Symmetric positive definite (not checked: CHOLMOD reads the lower triangle only).
+    backend : str, optional
+        A name of :func:`available_backends` ``("spd")``; default :func:`default_backend`.
+
+    Returns
+    -------
+    Factor
+        With ``.solve(B)``, ``.backend``, ``.shape`` and ``.nbytes``.
+
+    Raises
+    ------
+    ValueError
+        ``A`` not a square sparse matrix or not finite; an unknown or uninstalled backend.
+    SolverError
+        ``A`` is not positive definite (CHOLMOD) or exactly singular (SuperLU).
+    """
+    return _lookup("spd", backend).cls(A)
+
+
+def lu_factor(A, backend: str | None = None) -> Factor:
+    """Factor a general square sparse matrix (non-symmetric or indefinite) once.
+
+    Parameters
+    ----------
+    A : (n, n) scipy.sparse matrix
+        Non-singular.
+    backend : str, optional
+        A name of :func:`available_backends` ``("general")``; default ``"superlu"``.
+
+    Returns
+    -------
+    Factor
+        With ``.solve(B)``, ``.backend``, ``.shape`` and ``.nbytes``.
+
+    Raises
+    ------
+    ValueError
+        ``A`` not a square sparse matrix or not finite; an unknown or uninstalled backend.
+    SolverError
+        ``A`` is exactly singular.
+    """
+    return _lookup("general", backend).cls(A)
+
+
 class SPDFactor:
     """A factorisation of a sparse symmetric positive definite matrix, reused for every solve.
+
+    Kept for compatibility: ``SPDFactor(A, backend)`` builds ``spd_factor(A, backend)`` (the
+    registered backend class) and delegates to it.
 
     Parameters
     ----------
     A : (n, n) scipy.sparse matrix
         Symmetric positive definite.
-    backend : {"cholmod", "scipy"}, optional
-        Default: :func:`default_backend`.
+    backend : str, optional
+        ``"cholmod"`` or ``"scipy"`` (or any registered ``"spd"`` backend). Default:
+        :func:`default_backend`.
 
     Raises
     ------
@@ -86,56 +585,61 @@ class SPDFactor:
     """
 
     def __init__(self, A, backend: str | None = None) -> None:
-        A = _check_square(A)
-        backend = default_backend() if backend is None else backend
-        if backend not in ("cholmod", "scipy"):
-            raise ValueError(f"backend must be 'cholmod' or 'scipy', got {backend!r}")
-        if backend not in available_backends():
-            raise ValueError(f"backend {backend!r} is not installed here; available: "
-                             f"{available_backends()}")
-        self.backend = backend
-        self.shape = A.shape
-        self._A = A
-        n = A.shape[0]
-        if n == 0:
-            self._solve = lambda B: np.zeros_like(B)
-            return
-        if backend == "cholmod":
-            from sksparse.cholmod import CholmodNotPositiveDefiniteError, analyze
+        self._impl = spd_factor(A, backend)
+        self.backend: str = self._impl.backend
+        self.shape = self._impl.shape
 
-            try:
-                sym = analyze(A, ordering_method="amd")
-                self._factor = sym.cholesky(A)
-            except CholmodNotPositiveDefiniteError as exc:
-                raise SolverError(f"matrix is not positive definite: {exc}") from exc
-            self._solve = self._factor
-        else:
-            try:
-                lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                               options={"SymmetricMode": True})
-            except RuntimeError as exc:
-                raise SolverError(f"matrix is singular: {exc}") from exc
-            self._solve = lu.solve
+    @property
+    def nbytes(self) -> int:
+        """Memory of the factor in bytes (best estimate)."""
+        return self._impl.nbytes
 
     def solve(self, B) -> np.ndarray:
         """Solve ``A X = B`` for a vector ``(n,)`` or a block ``(n, c)`` of right-hand sides."""
-        B = np.asarray(B, dtype=np.float64)
-        if B.shape[0] != self.shape[0] or B.ndim not in (1, 2):
-            raise ValueError(f"right-hand side must have shape ({self.shape[0]},) or "
-                             f"({self.shape[0]}, c), got {B.shape}")
-        X = np.asarray(self._solve(np.ascontiguousarray(B)))
-        if X.ndim != B.ndim:
-            X = X.reshape(B.shape)
-        if not np.isfinite(X).all():
-            raise SolverError("the solve produced NaN or inf (singular matrix?)")
-        return X
+        return self._impl.solve(B)
 
 
-def spd_factor(A, backend: str | None = None) -> SPDFactor:
-    """Factor a sparse SPD matrix once; see :class:`SPDFactor`."""
-    return SPDFactor(A, backend)
+def triangular_solve(M, rhs, lower: bool = True) -> np.ndarray:
+    r"""Solve :math:`M X = B` for a sparse triangular ``M`` by substitution.
+
+    Forward substitution :math:`x_i = (b_i - \sum_{j < i} M_{ij} x_j) / M_{ii}` for
+    ``lower=True``, backward for ``lower=False`` (``scipy.sparse.linalg.spsolve_triangular``);
+    entries on the other side of the diagonal are ignored.
+
+    Parameters
+    ----------
+    M : (n, n) scipy.sparse matrix
+        Triangular, non-zero diagonal.
+    rhs : (n,) or (n, c) array_like
+        Not modified.
+    lower : bool, default True
+        ``M`` is lower (True) or upper (False) triangular.
+
+    Returns
+    -------
+    (n,) or (n, c) float64 array
+
+    Raises
+    ------
+    ValueError
+        ``M`` not a square sparse matrix, ``rhs`` of the wrong shape, NaN/inf input.
+    SolverError
+        A zero on the diagonal, or a non-finite solution.
+    """
+    M = _check_square(M, "M", fmt="csr")
+    B = _check_rhs(rhs, M.shape[0])
+    if not np.isfinite(B).all():
+        raise ValueError("rhs contains NaN or inf")
+    if M.shape[0] == 0:
+        return np.zeros_like(B)
+    try:
+        X = spla.spsolve_triangular(M, B.copy(), lower=bool(lower))
+    except np.linalg.LinAlgError as exc:
+        raise SolverError(f"the triangular matrix is singular: {exc}") from exc
+    return _check_solution(np.asarray(X).reshape(B.shape))
 
 
+# ---------------------------------------------------------------------- semidefinite solvers
 class SingularSPDSolver:
     r"""Solve :math:`A x = b` for PSD ``A`` with kernel = span of block indicator vectors.
 
@@ -143,8 +647,10 @@ class SingularSPDSolver:
     the kernel of ``A`` must be exactly the piecewise-constant vectors. The right-hand side is
     projected onto the range (zero sum per block; the removed part is reported as
     :attr:`last_incompatibility`, relative to ``|b|``), one unknown per block is pinned, the
-    reduced SPD matrix is factored once, and each solution is returned with zero mean per
-    block: the minimum-norm solution of the singular system.
+    reduced SPD matrix :math:`A[\bar p, \bar p]` (``p`` the pinned unknowns) is factored once
+    with :func:`spd_factor`, and each solution is returned with zero mean per block: the
+    minimum-norm solution of the singular system. ``backend`` and ``nbytes`` are those of
+    that factor.
     """
 
     def __init__(self, A, labels, backend: str | None = None) -> None:
@@ -162,10 +668,15 @@ class SingularSPDSolver:
         keep[pins] = False
         self._keep = np.nonzero(keep)[0]
         self._sizes = np.bincount(self._labels, minlength=self.n_blocks)
-        self._factor = SPDFactor(A[self._keep][:, self._keep], backend)
-        self.backend = self._factor.backend
+        self._factor = spd_factor(A[self._keep][:, self._keep], backend)
+        self.backend: str = self._factor.backend
         self.shape = A.shape
         self.last_incompatibility = 0.0
+
+    @property
+    def nbytes(self) -> int:
+        """Memory of the factor of the reduced matrix in bytes (best estimate)."""
+        return self._factor.nbytes
 
     def _block_mean(self, X: np.ndarray) -> np.ndarray:
         if X.ndim == 1:
@@ -174,10 +685,7 @@ class SingularSPDSolver:
 
     def solve(self, b) -> np.ndarray:
         """Minimum-norm solution (zero mean per block) for ``(n,)`` or ``(n, c)`` ``b``."""
-        b = np.asarray(b, dtype=np.float64)
-        if b.shape[0] != self.shape[0] or b.ndim not in (1, 2):
-            raise ValueError(f"right-hand side must have shape ({self.shape[0]},) or "
-                             f"({self.shape[0]}, c), got {b.shape}")
+        b = _check_rhs(b, self.shape[0])
         mean = self._block_mean(b)
         bc = b - mean[self._labels]
         nb = float(np.linalg.norm(b))
@@ -192,30 +700,37 @@ class PSDSolver:
     *semi*-definite ``A`` with an unknown (small) kernel and a consistent right-hand side
     (:math:`b \in \operatorname{Im} A`).
 
-    ``A + delta I`` (``delta = shift * mean(diag A)``) is factored once; each solve runs
-    iterative refinement :math:`x \leftarrow x + (A + \delta I)^{-1}(b - A x)` from
-    :math:`x = 0`. In exact arithmetic every iterate stays in :math:`\operatorname{Im} A` (the
-    shifted matrix keeps the eigenspaces of ``A``) and the error of each eigencomponent is
-    multiplied by :math:`\delta / (\lambda + \delta)` per step. In floating point the kernel
-    component picks up round-off amplified by :math:`1/\delta` (about ``eps / shift``, 1e-6
-    relative): irrelevant to every quantity in the range (``A x``, or ``G x`` when
-    ``A = G^T M G``), which is what the shift must not change, and does not. Raises
-    :class:`~dec.SolverError` if ``|b - A x| > rtol |b|`` after ``max_steps``.
+    ``A + delta I`` (``delta = shift * mean(diag A)``, ``shift`` default :data:`PSD_SHIFT`)
+    is factored once with :func:`spd_factor`; each solve runs iterative refinement
+    :math:`x \leftarrow x + (A + \delta I)^{-1}(b - A x)` from :math:`x = 0`. In exact
+    arithmetic every iterate stays in :math:`\operatorname{Im} A` (the shifted matrix keeps
+    the eigenspaces of ``A``) and the error of each eigencomponent is multiplied by
+    :math:`\delta / (\lambda + \delta)` per step. In floating point the kernel component
+    picks up round-off amplified by :math:`1/\delta` (about ``eps / shift``, 1e-6 relative):
+    irrelevant to every quantity in the range (``A x``, or ``G x`` when ``A = G^T M G``),
+    which is what the shift must not change, and does not. Raises :class:`~dec.SolverError`
+    if ``|b - A x| > rtol |b|`` (``rtol`` default :data:`PSD_RTOL`) after ``max_steps``
+    (default :data:`PSD_MAX_STEPS`). ``backend`` and ``nbytes`` are those of the factor.
     """
 
-    def __init__(self, A, *, shift: float = 1e-10, rtol: float = 1e-12, max_steps: int = 30,
-                 backend: str | None = None) -> None:
+    def __init__(self, A, *, shift: float = PSD_SHIFT, rtol: float = PSD_RTOL,
+                 max_steps: int = PSD_MAX_STEPS, backend: str | None = None) -> None:
         A = _check_square(A)
         self._A = A.tocsr()
         d = A.diagonal()
         self.delta = float(shift * (np.abs(d).mean() if len(d) else 1.0))
-        self._factor = SPDFactor((A + self.delta * sp.eye(A.shape[0], format="csc")).tocsc(),
-                                 backend)
-        self.backend = self._factor.backend
+        self._factor = spd_factor((A + self.delta * sp.eye(A.shape[0], format="csc")).tocsc(),
+                                  backend)
+        self.backend: str = self._factor.backend
         self.rtol, self.max_steps = rtol, max_steps
         self.shape = A.shape
         self.last_steps = 0
         self.last_residual = 0.0
+
+    @property
+    def nbytes(self) -> int:
+        """Memory of the factor of ``A + delta I`` in bytes (best estimate)."""
+        return self._factor.nbytes
 
     def solve(self, b, scale=None) -> np.ndarray:
         """Solve for ``(n,)`` or ``(n, c)`` ``b``. The residual is measured relative to
@@ -223,7 +738,7 @@ class PSDSolver:
         (e.g. ``| |G^T| |M v| |`` for ``b = G^T M v``), so that a right-hand side that is
         zero up to round-off (a field already in the kernel) is not asked for digits it does
         not have."""
-        b = np.asarray(b, dtype=np.float64)
+        b = _check_rhs(b, self.shape[0])
         nb = np.linalg.norm(b, axis=0)
         if scale is not None:
             nb = np.maximum(nb, np.asarray(scale, dtype=np.float64))
@@ -245,16 +760,22 @@ class PSDSolver:
         return x
 
 
+# ---------------------------------------------------------------------- iterative solvers
 def _check_iterative(name, info, iterations, residual, rtol):
-    if info != 0 or not np.isfinite(residual) or residual > max(rtol, 0) * 10:
+    if info != 0 or not np.isfinite(residual) or residual > max(rtol, 0) * CONVERGENCE_SLACK:
         raise SolverError(f"{name} did not converge: {iterations} iterations, relative "
                           f"residual {residual:.3e} (asked {rtol:.1e})",
                           iterations=iterations, residual=residual)
 
 
-def cg(A, b, *, rtol: float = 1e-10, atol: float = 0.0, M=None, maxiter: int | None = None,
+def cg(A, b, *, rtol: float = CG_RTOL, atol: float = 0.0, M=None, maxiter: int | None = None,
        x0=None) -> np.ndarray:
-    """Conjugate gradients for SPD ``A`` (matrix or LinearOperator); raises on failure."""
+    r"""Conjugate gradients for SPD ``A`` (matrix or LinearOperator); raises on failure.
+
+    Stops when :math:`|b - A x| \le \max(\mathrm{rtol}\,|b|, \mathrm{atol})` and raises
+    :class:`~dec.SolverError` if it did not, or if the true relative residual exceeds
+    ``CONVERGENCE_SLACK * rtol``.
+    """
     b = np.asarray(b, dtype=np.float64)
     count = [0]
 
@@ -268,7 +789,7 @@ def cg(A, b, *, rtol: float = 1e-10, atol: float = 0.0, M=None, maxiter: int | N
     return x
 
 
-def lsqr(A, b, *, atol: float = 1e-12, btol: float = 1e-12, iter_lim: int | None = None):
+def lsqr(A, b, *, atol: float = LSQR_TOL, btol: float = LSQR_TOL, iter_lim: int | None = None):
     """LSQR least squares ``min |A x - b|``; returns ``(x, info)`` and raises if it stopped on
     the iteration limit. ``info`` holds ``istop``, ``iterations``, ``residual``, ``normal``
     (the normal-equation residual relative to ``|A| |r|``)."""

@@ -76,7 +76,7 @@ def cmd_topology(args) -> int:
         _stage(f"writing the mesh with its components and a picture to {args.out}")
         report["written"] = _write_topology(args.out, V, S)
     if args.json:
-        print(json.dumps(report))
+        _print_json(report)
     else:
         written = report.pop("written", [])
         _print_table(f"topology of {args.mesh}", report)
@@ -93,6 +93,7 @@ def _write_topology(out_dir, V, S) -> list[str]:
     import numpy as np
 
     from dec import SimplicialComplex
+    from dec.geometry import triangle_normals
     from hodge.pictures import plot_parts
     from meshing.io import write_mesh
 
@@ -106,8 +107,7 @@ def _write_topology(out_dir, V, S) -> list[str]:
         return [str(out / "topology.vtu")]
     Fc = SimplicialComplex(F, points=V)
     _, fcomp = Fc.top_components()
-    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-300)
+    n = triangle_normals(V, F, degenerate="zero")
     png = plot_parts(V, F, {"outward normals, colour = component + 1": n * (1.0 + fcomp[:, None])},
                      out / "topology.png", max_arrows=200,
                      title="mesh" if S.shape[1] == 3 else "boundary of the tet mesh")
@@ -158,29 +158,47 @@ def _make_field(dcp, kind: str, seed: int):
 
 
 def _decomposition_report(res, extra: dict | None = None) -> dict:
-    rep = dict(res.report)
+    """The strict-JSON dict of a result's typed report, with the command's own entries."""
+    rep = res.report.to_dict()
     if extra:
         rep.update(extra)
     return rep
 
 
-def _print_decomposition(title: str, rep: dict) -> bool:
-    ok = rep["harmonic_dim"] == rep["expected_harmonic_dim"]
+def _print_json(obj) -> None:
+    """Strict JSON (no NaN/Infinity) on stdout, nothing else."""
+    print(json.dumps(obj, allow_nan=False))
+
+
+def _certificate_rows(report) -> dict:
+    """The certificate of a :class:`hodge.core.HodgeReport`, one row per check."""
+    cert = report.certificate
+    rows = {"harmonic dim: expected 2g / found":
+            f"{cert.expected_dim} / {report.harmonic_dim}  {cert.status}"}
+    for c in cert.checks:
+        shown = "-" if c.value is None else c.value
+        rows[f"  {c.name}"] = f"{shown}  {'ok' if c.passed else 'FAIL'}" + (
+            f"  ({c.detail})" if c.detail else "")
+    return rows
+
+
+def _print_decomposition(title: str, res) -> bool:
+    rep = res.report
+    d = rep.details
     rows = {
-        "V / E / F": f"{rep['vertices']} / {rep['edges']} / {rep['faces']}",
-        "components": rep["components"],
-        "Betti numbers (gudhi, Z/2)": rep["betti"],
-        "genus (per component)": f"{rep['genus']} {rep['component_genera']}",
-        "harmonic dim: expected 2g / found":
-            f"{rep['expected_harmonic_dim']} / {rep['harmonic_dim']}  "
-            f"{'PASS' if ok else 'FAIL'}",
-        "orthogonality residual": f"{rep['orthogonality_residual']:.2e}",
-        "reconstruction residual": f"{rep['reconstruction_residual']:.2e}",
-        "harmonic residual (off span)": f"{rep['harmonic_residual']:.2e}",
-        "solver backend": rep["backend"],
+        "V / E / F": f"{d['vertices']} / {d['edges']} / {d['faces']}",
+        "components": d["components"],
+        "Betti numbers (gudhi, Z/2)": d["betti"],
+        "genus (per component)": f"{d['genus']} {d['component_genera']}",
+        "inner product": rep.inner_product,
+        **_certificate_rows(rep),
+        "orthogonality residual": f"{rep.orthogonality_residual:.2e}",
+        "reconstruction residual": f"{rep.reconstruction_residual:.2e}",
+        "harmonic residual (off span)": f"{d['harmonic_residual']:.2e}",
+        "solver backend": rep.backend,
     }
-    _print_report(title, rows, rep["timings"])
-    return ok
+    _print_report(title, rows, rep.timings)
+    return rep.passed
 
 
 def _write_parts(out_dir, V, F, res, v) -> list[str]:
@@ -233,9 +251,9 @@ def cmd_decompose(args) -> int:
         _stage(f"writing parts and picture to {args.out}")
         rep["written"] = _write_parts(args.out, dcp.V, dcp.F, res, v)
     if args.json:
-        print(json.dumps(rep))
-        return 0
-    ok = _print_decomposition(f"explicit Helmholtz-Hodge decomposition of {args.mesh}", rep)
+        _print_json(rep)
+        return 0 if res.report.passed else 1
+    ok = _print_decomposition(f"explicit Helmholtz-Hodge decomposition of {args.mesh}", res)
     for path in rep.get("written", []):
         print(f"  wrote {path}")
     return 0 if ok else 1
@@ -255,32 +273,32 @@ def _implicit_field(dcp, kind: str, seed: int):
                            normal_share=0.3)
 
 
-def _print_implicit(title: str, rep: dict) -> bool:
-    ok = rep["harmonic_dim"] == rep["expected_harmonic_dim"] and \
-        rep["band_betti"][:3] == rep["surface_betti"]
-    gap = rep["spectral_gap"]
+def _print_implicit(title: str, res) -> bool:
+    rep = res.report
+    d = rep.details
+    gap = d["spectral_gap"]
     rows = {
-        "band V / T": f"{rep['vertices']} / {rep['tets']}",
-        "level set V0 / F0": f"{rep['surface_vertices']} / {rep['surface_faces']}",
-        "Betti numbers band / level set (gudhi)": f"{rep['band_betti']} / {rep['surface_betti']}",
-        "genus": rep["genus"],
-        "harmonic dim: expected 2g / found":
-            f"{rep['expected_harmonic_dim']} / {rep['harmonic_dim']}  "
-            f"{'PASS' if ok else 'FAIL'}",
+        "band V / T": f"{d['vertices']} / {d['tets']}",
+        "level set V0 / F0": f"{d['surface_vertices']} / {d['surface_faces']}",
+        "Betti numbers band / level set (gudhi)": f"{d['band_betti']} / {d['surface_betti']}",
+        "genus": d["genus"],
+        "inner product (weights)": f"{d['weights']}: {rep.inner_product}",
+        **_certificate_rows(rep),
         "dim ker H2; spectral gap l(2g+1)/l(2g)":
-            f"{rep['ker_H2_dim']}; {'inf' if gap == float('inf') else f'{gap:.2f}'}",
-        "orthogonality residual": f"{rep['orthogonality_residual']:.2e}",
-        "reconstruction residual": f"{rep['reconstruction_residual']:.2e}",
-        "part of v in ker H2 beyond 2g": f"{rep['kernel_remainder']:.2e}",
-        "tangential residual": f"{rep['tangential_residual']:.2e}",
-        "solver backend": rep["backend"],
+            f"{d['ker_H2_dim']}; {'inf' if gap == float('inf') else f'{gap:.2f}'}",
+        "orthogonality residual": f"{rep.orthogonality_residual:.2e}",
+        "reconstruction residual": f"{rep.reconstruction_residual:.2e}",
+        "part of v in ker H2 beyond 2g": f"{rep.kernel_remainder:.2e}",
+        "tangential residual": f"{d['tangential_residual']:.2e}",
+        "solver backend": rep.backend,
     }
-    _print_report(title, rows, rep["timings"])
-    return ok
+    _print_report(title, rows, rep.timings)
+    return rep.passed
 
 
 def _run_implicit(shape: str, resolution, kind: str, seed: int, out_dir,
-                  metric: str = "volume"):
+                  weights: str = "volume"):
+    """Band, decomposition and strict-JSON report of the implicit command: ``(res, rep)``."""
     from hodge.implicit import ImplicitDecomposer
     from meshing import shapes as S
     from meshing import tet_band
@@ -291,17 +309,17 @@ def _run_implicit(shape: str, resolution, kind: str, seed: int, out_dir,
     _stage(f"tetrahedral band around the {shape} level set (marching tets, topology check)")
     band = tet_band(getattr(S, shape)(), **kwargs)
     _stage(f"band operators on {len(band.T)} tets")
-    dcp = ImplicitDecomposer(band, metric=metric)
+    dcp = ImplicitDecomposer(band, weights=weights)
     _stage("harmonic space (P_H samples of ker H2, Rayleigh-Ritz of L_H)")
     v = _implicit_field(dcp, kind, seed)
     _stage("decomposing the field")
     res = dcp.decompose(v)
-    rep = dict(res.report)
-    rep.update({"shape": shape, "field": kind, "band_timings": dict(band.timings)})
+    rep = _decomposition_report(res, {"shape": shape, "field": kind,
+                                      "band_timings": dict(band.timings)})
     if out_dir:
         _stage(f"writing parts and picture to {out_dir}")
         rep["written"] = _write_implicit(out_dir, band, res, v)
-    return rep
+    return res, rep
 
 
 def _write_implicit(out_dir, band, res, v) -> list[str]:
@@ -334,12 +352,12 @@ def _write_implicit(out_dir, band, res, v) -> list[str]:
 
 
 def cmd_implicit(args) -> int:
-    rep = _run_implicit(args.shape, args.resolution, args.field_kind, args.seed, args.out,
-                        args.metric)
+    res, rep = _run_implicit(args.shape, args.resolution, args.field_kind, args.seed,
+                             args.out, args.weights)
     if args.json:
-        print(json.dumps(rep))
-        return 0
-    ok = _print_implicit(f"implicit Helmholtz-Hodge decomposition, {args.shape} level set", rep)
+        _print_json(rep)
+        return 0 if res.report.passed else 1
+    ok = _print_implicit(f"implicit Helmholtz-Hodge decomposition, {args.shape} level set", res)
     for path in rep.get("written", []):
         print(f"  wrote {path}")
     return 0 if ok else 1
@@ -351,7 +369,7 @@ def cmd_demo(args) -> int:
 
     if args.out is None:
         args.out = "hodge-demo"
-    imp = _run_implicit("torus", None, "mixed", args.seed, args.out)
+    imp_res, imp = _run_implicit("torus", None, "mixed", args.seed, args.out)
     _stage("explicit decomposition on a built-in torus mesh")
     V, F = P.torus(n_major=64, n_minor=32)
     dcp = Decomposer(V, F)
@@ -362,13 +380,14 @@ def cmd_demo(args) -> int:
     if args.out:
         _stage(f"writing parts and pictures to {args.out}")
         rep["written"] = _write_parts(args.out, dcp.V, dcp.F, res, v)
+    passed = imp_res.report.passed and res.report.passed
     if args.json:
-        print(json.dumps({"implicit_torus": imp, "explicit_torus": rep}))
-        return 0
+        _print_json({"implicit_torus": imp, "explicit_torus": rep})
+        return 0 if passed else 1
     ok = _print_implicit("implicit Helmholtz-Hodge decomposition, torus level set "
-                         "(default band)", imp)
+                         "(default band)", imp_res)
     ok &= _print_decomposition("explicit Helmholtz-Hodge decomposition, built-in torus mesh",
-                               rep)
+                               res)
     for path in imp.get("written", []) + rep.get("written", []):
         print(f"  wrote {path}")
     return 0 if ok else 1
@@ -426,9 +445,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "the shape's own)")
     p.add_argument("--field-kind", choices=FIELD_KINDS, default="mixed",
                    help="built-in field (default: mixed)")
-    p.add_argument("--metric", choices=("volume", "surface"), default="volume",
-                   help="inner product: the report's tet volumes (default) or the level-set "
-                        "area per tet (converges under refinement; docs/implicit.md)")
+    p.add_argument("--weights", "--metric", dest="weights", choices=("volume", "surface"),
+                   default="volume",
+                   help="inner product weights: the report's tet volumes (default) or the "
+                        "level-set area per tet (converges under refinement; "
+                        "docs/implicit.md); --metric is the former name")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--out", metavar="DIR",
                    help="write the parts (npz, vtu) and a picture (png) to DIR")

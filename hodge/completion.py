@@ -14,9 +14,16 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from dec.geometry import TINY, tangent_frames
 from hodge import implicit_operators as iop
 
 __all__ = ["Completion", "harmonic_completion", "locate_tets"]
+
+# a point is inside a tet when its barycentric coordinates are all >= -_INSIDE_TOL (slack for
+# points on a face shared by two tets)
+_INSIDE_TOL = 1e-9
+# largest condition number of the 2p x 2g completion system taken as determining the field
+_MAX_CONDITION = 1e12
 
 
 @dataclass(frozen=True, eq=False)
@@ -45,7 +52,7 @@ def locate_tets(V: np.ndarray, T: np.ndarray, points: np.ndarray, *, candidates:
     p0 = V[T[idx, 0]]                                          # (p, kk, 3)
     lam = np.einsum("pkic,pkc->pki", grads[:, :, 1:], points[:, None, :] - p0)
     bary = np.concatenate([1 - lam.sum(axis=2, keepdims=True), lam], axis=2)
-    inside = (bary >= -1e-9).all(axis=2)
+    inside = (bary >= -_INSIDE_TOL).all(axis=2)
     if not inside.any(axis=1).all():
         bad = int(np.nonzero(~inside.any(axis=1))[0][0])
         raise ValueError(f"point {bad} {points[bad].tolist()} is not inside the band")
@@ -85,18 +92,14 @@ def harmonic_completion(decomposer, points, vectors) -> Completion:
     H = decomposer.harmonic_basis()                           # (2g, k, 3)
     tets = locate_tets(decomposer.V, decomposer.T, P)
     n = decomposer.normals[tets]
-    a = np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
-    e1 = np.cross(n, a)
-    e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-    e2 = np.cross(n, e1)
-    frame = np.stack([e1, e2], axis=1)                        # (p, 2, 3)
+    frame = tangent_frames(n)                                 # (p, 2, 3)
     A = np.einsum("pjc,ipc->pji", frame, H[:, tets, :]).reshape(2 * len(P), 2 * g)
     b = np.einsum("pjc,pc->pj", frame, U).reshape(-1)
     cond = float(np.linalg.cond(A))
-    if not np.isfinite(cond) or cond > 1e12:
+    if not np.isfinite(cond) or cond > _MAX_CONDITION:
         raise ValueError(f"the given vectors do not determine the harmonic field (condition "
                          f"number {cond:.2e}); give vectors at other points")
     c = np.linalg.lstsq(A, b, rcond=None)[0]
-    res = float(np.linalg.norm(A @ c - b) / max(np.linalg.norm(b), 1e-300))
+    res = float(np.linalg.norm(A @ c - b) / max(np.linalg.norm(b), TINY))
     field = np.tensordot(c, H, axes=1)
     return Completion(field=field, coefficients=c, tets=tets, residual=res, condition=cond)

@@ -20,6 +20,17 @@ the cohomology generators of :mod:`dec.cohomology` (tree-cotree): each closed no
 its exact part is removed with the :math:`L_V` factor, and the 2g fields are
 :math:`M_X`-orthonormalised. Its dimension is checked against :math:`b_1` from gudhi.
 
+The decomposition is an instance of the projection core (:mod:`hodge.core`): the inner
+product (``inner_product``: the face areas of :func:`dec.metric.volumes`, or a face mass
+transferred from the vertex Hodge star :func:`dec.metric.star` of a chosen kind, or the
+user's own positive weights), the ranges :math:`\operatorname{Im} G_V` and
+:math:`\operatorname{Im} M^{-1} C^T`, and the harmonic space with its certificate (the
+directions of the basis orthogonal to both ranges, and the kernel count
+:math:`2|F| - \operatorname{rank} G_V - \operatorname{rank} JG_E`, against gudhi's
+:math:`b_1`). With weights :math:`w \ne` areas, :math:`D = G_V^T M`, :math:`JG_E = M^{-1}C^T`
+and both Laplacians use :math:`M`; the parts are :math:`M`-orthogonal and change with ``M``,
+the harmonic dimension does not.
+
 Input fields must be tangent: the normal component is removed, and a ``UserWarning`` is
 emitted when it exceeds ``1e-8`` of the field's norm (its size is in the report as
 ``normal_component``).
@@ -29,34 +40,78 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass, field
 from functools import cached_property
 
 import numpy as np
 
 from dec import SimplicialComplex, TopologyError
-from dec._validate import as_index_array, as_points
+from dec import metric as dec_metric
+from dec._validate import as_field, as_index_array, as_points
+from dec.geometry import VANISH_RTOL
 from dec.solvers import SingularSPDSolver, default_backend
 from hodge import operators as ops
+from hodge.core import (
+    Check,
+    HarmonicSpace,
+    HodgeDecomposer,
+    HodgeDecomposition,
+    InnerProduct,
+    OperatorRange,
+)
 
-__all__ = ["Decomposer", "Decomposition", "decompose"]
+__all__ = ["INNER_PRODUCTS", "Decomposer", "Decomposition", "decompose", "face_mass_weights"]
 
-_TANGENT_WARN = 1e-8
-
-
-@dataclass(frozen=True, eq=False)
-class Decomposition:
-    """Result of :meth:`Decomposer.decompose`; the parts are ``(m, 3)`` face fields."""
-
-    curl_free: np.ndarray
-    div_free: np.ndarray
-    harmonic: np.ndarray
-    f: np.ndarray
-    g: np.ndarray
-    report: dict = field(default_factory=dict)
+#: Relative normal component of an input field above which a warning is emitted.
+TANGENT_WARN = 1e-8
+#: A triangle is degenerate when its area is below this times the mean edge length squared.
+DEGENERATE_AREA = VANISH_RTOL
+#: Named inner products of face fields: ``"area"`` is the report's :math:`M_X`; the others
+#: transfer the vertex Hodge star of that kind from :mod:`dec.metric` to the faces.
+INNER_PRODUCTS = ("area", "barycentric", "circumcentric", "galerkin")
 
 
-class Decomposer:
+def face_mass_weights(sc: SimplicialComplex, kind: str = "area") -> np.ndarray:
+    r"""Per-face weights :math:`w_t` of the inner product :math:`\langle u, v\rangle =
+    \sum_t w_t\, u_t \cdot v_t` of face-constant fields, from :mod:`dec.metric`.
+
+    * ``"area"``: :math:`w_t = |t|` (:func:`dec.metric.volumes` with ``k = 2``), the report's
+      :math:`M_X`, i.e. :math:`\int_S u \cdot v`;
+    * a Hodge-star kind (``"barycentric"``, ``"circumcentric"``, ``"galerkin"``): the vertex
+      star :math:`\star_0` of that kind (:func:`dec.metric.star`, lumped to its row sums
+      :math:`s_v`) transferred to the faces in proportion to area,
+      :math:`w_t = |t| \sum_{v \in t} s_v / \sum_{t' \ni v} |t'|`. The barycentric (and the
+      lumped Galerkin) star gives back :math:`w_t = |t|` exactly; the circumcentric one
+      weights faces by their share of the Voronoi areas.
+
+    Raises ``ValueError`` when a weight is not positive (e.g. circumcentric on a mesh with
+    negative Voronoi areas)."""
+    if kind not in INNER_PRODUCTS:
+        raise ValueError(f"inner_product must be one of {', '.join(INNER_PRODUCTS)} or an "
+                         f"array of positive face weights, got {kind!r}")
+    area = dec_metric.volumes(sc, 2)
+    if kind == "area":
+        return area
+    F = sc.simplices(2)
+    s = np.asarray(dec_metric.star(sc, 0, kind).sum(axis=1)).reshape(-1)
+    rows = sc.index(0, F.reshape(-1, 1)).reshape(F.shape)
+    star_area = np.bincount(rows.reshape(-1), weights=np.repeat(area, 3),
+                            minlength=sc.n_simplices(0))
+    w = area * (s[rows] / star_area[rows]).sum(axis=1)
+    bad = np.nonzero(~(w > 0))[0]
+    if bad.size:
+        raise ValueError(f"the {kind} face mass has {bad.size} non-positive weight(s) (first: "
+                         f"face {int(bad[0])}, {w[bad[0]]:.3e}); use inner_product='area'")
+    return w
+
+
+class Decomposition(HodgeDecomposition):
+    """Result of :meth:`Decomposer.decompose`: ``curl_free``, ``div_free``, ``harmonic``
+    (``(m, 3)`` face fields), the potentials ``f`` (vertices) and ``g`` (edges), ``report``
+    (a :class:`hodge.core.HodgeReport`) and ``remainder`` (the part of ``harmonic`` off the
+    certified harmonic space: zero to round-off)."""
+
+
+class Decomposer(HodgeDecomposer):
     r"""Operators and factorisations of one mesh, reused for every field.
 
     Parameters
@@ -69,16 +124,23 @@ class Decomposer:
         Sparse Cholesky backend (default: the fastest installed).
     tree : str, default "bfs"
         Spanning-tree choice passed to the cohomology generators.
+    inner_product : str or (m,) array, default "area"
+        Inner product of face fields (:func:`face_mass_weights`): ``"area"`` (the report's
+        :math:`M_X`), a Hodge-star kind of :mod:`dec.metric`, or positive face weights.
 
     Raises
     ------
     ValueError
-        Wrong shapes/dtypes, NaN/inf, degenerate (zero-area) triangles.
+        Wrong shapes/dtypes, NaN/inf, degenerate (zero-area) triangles, bad weights.
     TopologyError
         Open, non-manifold or non-orientable meshes.
     """
 
-    def __init__(self, V, F, *, backend: str | None = None, tree: str = "bfs") -> None:
+    kind = "explicit"
+    harmonic_from = "remainder"
+
+    def __init__(self, V, F, *, backend: str | None = None, tree: str = "bfs",
+                 inner_product="area") -> None:
         t0 = time.perf_counter()
         self.V = as_points(V, "V", dim=3)
         F = as_index_array(F, "F", width=3)
@@ -107,37 +169,73 @@ class Decomposer:
         self.complex = sc
         areas = ops.face_areas(self.V, self.F)
         scale = np.mean(np.linalg.norm(self.V[self.F[:, 1]] - self.V[self.F[:, 0]], axis=1))
-        bad = np.nonzero(areas <= 1e-12 * scale ** 2)[0]
+        bad = np.nonzero(areas <= DEGENERATE_AREA * scale ** 2)[0]
         if bad.size:
             raise ValueError(f"{bad.size} degenerate (zero-area) triangle(s); first is face "
                              f"{int(bad[0])} {self.F[bad[0]].tolist()} with area "
                              f"{areas[bad[0]]:.3e}; remove or repair them")
         self.areas = areas
+        if isinstance(inner_product, str):
+            self.weights = face_mass_weights(sc, inner_product)
+            self.inner_product_name = inner_product
+        else:
+            w = np.array(inner_product, dtype=np.float64)
+            if w.shape != (len(self.F),):
+                raise ValueError(f"inner_product weights must have shape ({len(self.F)},) "
+                                 f"(one per face), got {w.shape}")
+            self.weights = w
+            self.inner_product_name = "user face weights"
         self.backend = default_backend() if backend is None else backend
         self.tree = tree
         self.timings = {"operators": 0.0, "setup_checks": time.perf_counter() - t0}
         self.reoriented_faces = reoriented
+        self.inner_product  # noqa: B018 - validates the weights now, not at the first field
 
-    # ---------------------------------------------------------------- operators
+    # ---------------------------------------------------------------- discretisation
+    def _build_inner_product(self) -> InnerProduct:
+        name = {"area": "face areas M_X (dec.metric.volumes, k=2)",
+                "user face weights": "user face weights"}.get(
+            self.inner_product_name,
+            f"{self.inner_product_name} vertex star transferred to faces (dec.metric.star)")
+        return InnerProduct(np.repeat(self.weights, 3), name=name)
+
+    def _operators(self) -> dict:
+        with self._timed("operators"):
+            n = self.complex.n_simplices(0)
+            if self.complex.vertices[-1] != n - 1:
+                raise ValueError("V has unreferenced vertices; remove them (every row of V "
+                                 "must be a vertex of F)")
+            ip = self.inner_product
+            G = ops.gradient(self.V, self.F, n)
+            C = ops.curl(self.complex, self.V)
+            JG = (C.T.multiply((1.0 / ip.diagonal)[:, None])).tocsr()
+            D = (G.T @ ip.matrix).tocsr()
+            return {"G_V": G, "C": C, "JG_E": JG, "D": D, "L_V": (D @ G).tocsr(),
+                    "L_E": (C @ JG).tocsr()}
+
+    def _build_ranges(self):
+        o = self._ops
+        vlab = self._components[1]
+        elab = vlab[self.complex.index(0, self.complex.simplices(1)[:, :1])]
+        backend = self.backend
+        return [
+            OperatorRange("curl_free", o["G_V"], adjoint=o["D"], normal_matrix=o["L_V"],
+                          solver=lambda N: SingularSPDSolver(N, vlab, backend),
+                          inner=self.inner_product, potential="f", timings=self.timings,
+                          timing_key="factor_L_V"),
+            OperatorRange("div_free", o["JG_E"], adjoint=o["C"], normal_matrix=o["L_E"],
+                          solver=lambda N: SingularSPDSolver(N, elab, backend),
+                          inner=self.inner_product, potential="g", timings=self.timings,
+                          timing_key="factor_L_E"),
+        ]
+
     @cached_property
     def _ops(self) -> dict:
-        t = time.perf_counter()
-        n = self.complex.n_simplices(0)
-        if self.complex.vertices[-1] != n - 1:
-            raise ValueError("V has unreferenced vertices; remove them (every row of V must "
-                             "be a vertex of F)")
-        G = ops.gradient(self.V, self.F, n)
-        M = ops.face_mass(self.V, self.F)
-        inv_m = np.repeat(1.0 / self.areas, 3)
-        C = ops.curl(self.complex, self.V)
-        JG = (C.T.multiply(inv_m[:, None])).tocsr()
-        out = {"G_V": G, "M_X": M, "C": C, "JG_E": JG, "D": (G.T @ M).tocsr(),
-               "L_V": (G.T @ M @ G).tocsr(), "L_E": (C @ JG).tocsr()}
-        self.timings["operators"] = time.perf_counter() - t
-        return out
+        return self._operators()
 
     G_V = property(lambda self: self._ops["G_V"], doc="Gradient ``3|F| x |V|`` (report 1.1).")
-    M_X = property(lambda self: self._ops["M_X"], doc="Face mass ``3|F| x 3|F|``.")
+    M_X = property(lambda self: self.inner_product.matrix,
+                   doc="Face mass ``3|F| x 3|F|`` (the inner product).")
     C = property(lambda self: self._ops["C"], doc="Curl ``|E| x 3|F|`` (report 1.1).")
     D = property(lambda self: self._ops["D"], doc="Divergence ``D = G_V^T M_X``.")
     JG_E = property(lambda self: self._ops["JG_E"], doc="``M_X^{-1} C^T`` (``3|F| x |E|``).")
@@ -148,21 +246,8 @@ class Decomposer:
     def _components(self) -> tuple[int, np.ndarray]:
         return self.complex.connected_components()
 
-    @cached_property
-    def _solver_V(self) -> SingularSPDSolver:
-        t = time.perf_counter()
-        s = SingularSPDSolver(self.L_V, self._components[1], self.backend)
-        self.timings["factor_L_V"] = time.perf_counter() - t
-        return s
-
-    @cached_property
-    def _solver_E(self) -> SingularSPDSolver:
-        t = time.perf_counter()
-        E = self.complex.simplices(1)
-        vlab = self._components[1]
-        s = SingularSPDSolver(self.L_E, vlab[self.complex.index(0, E[:, :1])], self.backend)
-        self.timings["factor_L_E"] = time.perf_counter() - t
-        return s
+    _solver_V = property(lambda self: self.range_solver("curl_free"), doc="L_V solver.")
+    _solver_E = property(lambda self: self.range_solver("div_free"), doc="L_E solver.")
 
     # ---------------------------------------------------------------- topology
     @cached_property
@@ -173,131 +258,98 @@ class Decomposer:
         component; on a closed orientable surface homology has no torsion, so one field
         suffices.
         """
-        t = time.perf_counter()
-        b2 = self.complex.betti_numbers(2)
-        genera = self.complex.component_genera()
-        out = {"betti": b2, "genus": int(genera.sum()),
-               "component_genera": genera.tolist(), "components": len(genera),
-               "expected_harmonic_dim": int(2 * genera.sum())}
-        if b2[1] != out["expected_harmonic_dim"]:
-            raise TopologyError(f"Betti numbers {b2} do not fit a closed orientable surface "
-                                f"of genus {out['genus']}")
-        self.timings["topology"] = time.perf_counter() - t
+        with self._timed("topology"):
+            b2 = self.complex.betti_numbers(2)
+            genera = self.complex.component_genera()
+            out = {"betti": b2, "genus": int(genera.sum()),
+                   "component_genera": genera.tolist(), "components": len(genera),
+                   "expected_harmonic_dim": int(b2[1])}
+            if b2[1] != 2 * out["genus"]:
+                raise TopologyError(f"Betti numbers {b2} do not fit a closed orientable "
+                                    f"surface of genus {out['genus']}")
         return out
 
     # ---------------------------------------------------------------- harmonic basis
-    @cached_property
-    def _harmonic(self) -> np.ndarray:
+    def _build_harmonic_space(self) -> HarmonicSpace:
+        r"""Tree-cotree generators made into curl-free face fields minus their exact part
+        (:math:`L_V` solves with the factor already made). Evidence besides the core's
+        generic check: the kernel count :math:`2|F| - \operatorname{rank} G_V -
+        \operatorname{rank} JG_E`, with each rank = size minus the pinned constants of a
+        factorisation that succeeded (so the kernels are exactly those constants)."""
         from dec.cohomology import cohomology_basis
 
         expected = self.topology["expected_harmonic_dim"]
-        t = time.perf_counter()
-        # b1 was checked against gudhi in `topology`; the generators certify themselves
-        # (pairing with their cycles is the identity), so skip the second gudhi run
-        W = cohomology_basis(self.complex, method="tree-cotree", tree=self.tree,
-                             check_betti=False)
-        if W.shape[1] != expected:
-            raise TopologyError(f"found {W.shape[1]} cohomology generators, expected 2g = "
-                                f"{expected}")
-        m = len(self.F)
-        if expected == 0:
-            self.timings["harmonic_basis"] = time.perf_counter() - t
-            return np.zeros((0, m, 3))
-        U = ops.local_potential_field(self.complex, self.V, self.F, W).reshape(expected, -1).T
-        # remove the exact part (the co-exact part is zero: C U = 0)
-        F_pot = self._solver_V.solve(self.D @ U)
-        H = U - self.G_V @ F_pot
-        # M_X-orthonormalise: H <- H R^{-1}, with R from the Cholesky factor of the Gram matrix
-        gram = H.T @ (self.M_X @ H)
-        evals = np.linalg.eigvalsh(gram / np.trace(gram) * expected)
-        if evals.min() < 1e-10:
-            raise TopologyError(f"harmonic fields are linearly dependent (smallest normalised "
-                                f"Gram eigenvalue {evals.min():.2e}); found dimension < 2g")
-        R = np.linalg.cholesky(gram).T
-        H = np.linalg.solve(R.T, H.T).T
-        self._basis_gram_min = float(evals.min())
-        self.timings["harmonic_basis"] = time.perf_counter() - t
-        return H.T.reshape(expected, m, 3)
+        solver_V, solver_E = self._solver_V, self._solver_E          # factor once
+        with self._timed("harmonic_basis"):
+            # b1 was checked against gudhi in `topology`; the generators certify themselves
+            # (pairing with their cycles is the identity), so skip the second gudhi run
+            W = cohomology_basis(self.complex, method="tree-cotree", tree=self.tree,
+                                 check_betti=False)
+            m = len(self.F)
+            if W.shape[1]:
+                U = ops.local_potential_field(self.complex, self.V, self.F, W)
+                U = U.reshape(W.shape[1], -1).T
+                H = U - self.G_V @ solver_V.solve(self.D @ U)   # co-exact part is 0: C U = 0
+            else:
+                H = np.zeros((3 * m, 0))
+        n_v, n_e = self.G_V.shape[1], self.L_E.shape[0]
+        rank_G = n_v - solver_V.n_blocks
+        rank_JG = n_e - solver_E.n_blocks
+        count = 2 * m - rank_G - rank_JG
+        return HarmonicSpace(
+            basis=H, expected_dim=expected, expected_source="gudhi b1 (Z/2) of the surface",
+            method="tree-cotree cohomology generators minus their exact parts",
+            checks=(
+                Check("kernel count 2|F| - rank G_V - rank JG_E", int(count), expected,
+                      passed=int(count) == expected,
+                      detail=f"rank G_V = {rank_G}, rank JG_E = {rank_JG} (pinned "
+                             "factorisations)"),
+                Check("cohomology generators (tree-cotree)", int(W.shape[1]), expected,
+                      passed=W.shape[1] == expected),
+            ))
+
+    @property
+    def _harmonic(self) -> np.ndarray:
+        H = self._harmonic_matrix()
+        return H.T.reshape(H.shape[1], len(self.F), 3)
 
     def harmonic_basis(self) -> np.ndarray:
         """``(2g, m, 3)`` M_X-orthonormal basis of the harmonic fields (a copy)."""
         return self._harmonic.copy()
 
     # ---------------------------------------------------------------- decomposition
-    def _check_field(self, v) -> tuple[np.ndarray, float]:
-        m = len(self.F)
-        arr = np.asarray(v)
-        if arr.shape != (m, 3):
-            raise ValueError(f"field must have shape ({m}, 3) (one vector per face), got "
-                             f"{arr.shape}")
-        if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number) \
-                or np.iscomplexobj(arr):
-            raise ValueError(f"field must be real, got dtype {arr.dtype}")
-        arr = np.array(arr, dtype=np.float64)
-        if not np.isfinite(arr).all():
-            bad = int(np.nonzero(~np.isfinite(arr).all(axis=1))[0][0])
-            raise ValueError(f"field has NaN or inf (first at face {bad})")
+    def _prepare_field(self, v) -> tuple[np.ndarray, dict]:
+        arr = as_field(v, "field", len(self.F), 3, what="face")
         n = ops.face_normals(self.V, self.F)
         normal = np.einsum("ij,ij->i", arr, n)
         total = np.linalg.norm(arr)
         rel = float(np.linalg.norm(normal) / total) if total > 0 else 0.0
-        if rel > _TANGENT_WARN:
+        if rel > TANGENT_WARN:
             warnings.warn(f"field is not tangent (normal component {rel:.2e} of its norm); "
-                          "projected onto the face planes", UserWarning, stacklevel=3)
-        return arr - normal[:, None] * n, rel
+                          "projected onto the face planes", UserWarning, stacklevel=4)
+        return (arr - normal[:, None] * n).reshape(-1), {"normal_component": rel}
 
-    def decompose(self, v) -> Decomposition:
-        """Decompose a face-based field ``v`` ``(m, 3)``; see the module docstring."""
-        topo = self.topology
-        vt, normal_rel = self._check_field(v)
-        solver_V, solver_E, H = self._solver_V, self._solver_E, self._harmonic   # factor once
-        t0 = time.perf_counter()
-        x = vt.reshape(-1)
-        f = solver_V.solve(self.D @ x)
-        g = solver_E.solve(self.C @ x)
-        t_solve = time.perf_counter() - t0
-        gf = self.G_V @ f
-        jg = self.JG_E @ g
-        h = x - gf - jg
-        H = H.reshape(len(H), 3 * len(self.F))
-        M = self.M_X
-        t1 = time.perf_counter()
-        norm_v = float(np.sqrt(x @ (M @ x)))
-        den = norm_v if norm_v > 0 else 1.0
-        parts = {"curl_free": gf, "div_free": jg, "harmonic": h}
-        names = list(parts)
-        ortho = {}
-        for i in range(3):
-            for j in range(i + 1, 3):
-                a, b = parts[names[i]], parts[names[j]]
-                ortho[f"{names[i]}.{names[j]}"] = abs(float(a @ (M @ b))) / den ** 2
-        coeffs = H @ (M @ h) if len(H) else np.zeros(0)
-        off_span = h - H.T @ coeffs if len(H) else h
-        report = dict(topo)
-        report.update({
-            "harmonic_dim": int(len(H)),
-            "orthogonality_residual": max(ortho.values()),
-            "orthogonality": ortho,
-            # h is the remainder v - G f - JG g; the sum is checked with the harmonic part
-            # computed independently, as the projection onto the 2g-dimensional basis
-            "reconstruction_residual": float(np.linalg.norm(
-                x - gf - jg - (H.T @ coeffs if len(H) else 0.0))
-                / max(np.linalg.norm(x), 1e-300)),
-            "harmonic_residual": float(np.sqrt(off_span @ (M @ off_span))) / den,
-            "harmonic_coefficients": coeffs.tolist(),
-            "normal_component": normal_rel,
+    def _report_details(self, x, parts, harmonic) -> dict:
+        out = dict(self.topology)
+        sc = self.complex
+        ip = self.inner_product
+        nx = ip.norm(x) or 1.0
+        H = self._harmonic_matrix()
+        off = harmonic - H @ ip.inner(H, harmonic) if H.shape[1] else harmonic
+        out.update({
+            "harmonic_residual": ip.norm(off) / nx,
             "poisson_incompatibility": max(self._solver_V.last_incompatibility,
                                            self._solver_E.last_incompatibility),
             "reoriented_faces": self.reoriented_faces,
-            "vertices": self.complex.n_simplices(0), "edges": self.complex.n_simplices(1),
-            "faces": self.complex.n_simplices(2), "backend": self._solver_V.backend,
+            "vertices": sc.n_simplices(0), "edges": sc.n_simplices(1),
+            "faces": sc.n_simplices(2),
         })
-        self.timings["solve"] = t_solve
-        self.timings["checks"] = time.perf_counter() - t1
-        report["timings"] = dict(self.timings)
+        return out
+
+    def _make_result(self, parts, potentials, remainder, report, x) -> Decomposition:
         m = len(self.F)
-        return Decomposition(curl_free=gf.reshape(m, 3), div_free=jg.reshape(m, 3),
-                             harmonic=h.reshape(m, 3), f=f, g=g, report=report)
+        return Decomposition({k: p.reshape(m, 3) for k, p in parts.items()}, potentials,
+                             remainder.reshape(m, 3), report)
 
 
 def decompose(V, F, v, **kwargs) -> Decomposition:

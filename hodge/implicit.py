@@ -44,41 +44,84 @@ How it is made sparse (never forming :math:`\Lambda_V`, :math:`\Lambda_F`, ``R``
   :math:`\lambda_{2g+1} / \lambda_{2g}` is reported. The report's selection (the ``2g``
   columns of a given basis of :math:`\ker H_2` with the lowest :math:`h^T L_H h`) is available
   as ``harmonic="report"``; it depends on the basis.
+
+The decomposition is an instance of the projection core (:mod:`hodge.core`): the inner
+product (``weights``: ``"volume"``, the report's :math:`M_T`, or ``"surface"``, the level-set
+area per tet; the old keyword ``metric=`` still works), the ranges (normal, curl-free,
+divergence-free) and the harmonic space, with a certificate that can fail:
+
+* the core's generic count of supplied directions orthogonal to every range;
+* the **Rayleigh count**: the number of eigenvalues :math:`\lambda_i` of :math:`L_H` on
+  :math:`\ker H_2` (Rayleigh quotients against the tet volumes :math:`M_T`) with
+  :math:`\lambda_i h^2 <` :data:`RAYLEIGH_THRESHOLD`, ``h`` the band spacing, against
+  :math:`2g` from gudhi. Harmonic fields are smooth (:math:`\lambda = O(1/L^2)`), the extra
+  modes of :math:`\ker H_2` live on the grid scale (:math:`\lambda = O(1/h^2)`): measured on
+  the built-in shapes at three resolutions each, both weights, :math:`\lambda h^2 \le 3.0`
+  for the harmonic modes and :math:`\ge 9.3` for the others;
+* the **second discretisation**: principal cosines between the harmonic fields restricted to
+  the level-set mesh :math:`\mathcal{M}^0` and the explicit harmonic basis of
+  :math:`\mathcal{M}^0` (:class:`hodge.Decomposer`), at least :data:`COSINE_MIN`
+  (measured 0.96-0.98 with volume weights, 0.999 with surface weights);
+* the band and the level set have the same Betti numbers (homotopy check).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+import warnings
 from functools import cached_property
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 
 from dec import TopologyError
-from dec.solvers import PSDSolver
+from dec._validate import as_field
+from dec.geometry import TINY, VANISH_RTOL, tangent_frames, triangle_areas
+from dec.solvers import PSDSolver, lu_factor, spd_factor
 from hodge import implicit_operators as iop
+from hodge.core import (
+    Check,
+    HarmonicSpace,
+    HodgeDecomposer,
+    HodgeDecomposition,
+    InnerProduct,
+    OperatorRange,
+    PointwiseRange,
+)
 
-__all__ = ["ImplicitDecomposer", "ImplicitDecomposition", "decompose_implicit"]
+__all__ = ["COSINE_MIN", "RAYLEIGH_THRESHOLD", "WEIGHTS", "ImplicitDecomposer",
+           "ImplicitDecomposition", "decompose_implicit"]
+
+#: Inner products of the implicit decomposition (``weights=``).
+WEIGHTS = ("volume", "surface")
+#: A mode of ker H2 counts as harmonic when its L_H Rayleigh quotient (against tet volumes)
+#: times the squared band spacing is below this (harmonic <= 3.0, grid modes >= 9.3 measured).
+RAYLEIGH_THRESHOLD = 6.0
+#: Smallest principal cosine accepted against the explicit harmonic basis on M0.
+COSINE_MIN = 0.9
+#: The cross-check against the explicit basis on M0 runs by default up to this many faces.
+CROSS_CHECK_MAX_FACES = 50_000
+#: Default number of random samples beyond 2g used to span ker H2, and the largest count.
+EXTRA_SAMPLES, MAX_SAMPLES = 12, 400
+#: Rank tolerance of the projected samples, relative to the size of the inputs.
+SAMPLE_RANK_TOL = 1e-8
+#: Level-set area per tet below this times the largest counts as none (``weights="surface"``).
+EMPTY_AREA = VANISH_RTOL
 
 
-@dataclass(frozen=True, eq=False)
-class ImplicitDecomposition:
-    """Parts on the band (``(k, 3)`` tet fields), their restriction to the level-set mesh
-    (``(m0, 3)`` face fields, ``*_surface``), potentials and the report."""
+class ImplicitDecomposition(HodgeDecomposition):
+    """Parts on the band (``(k, 3)`` tet fields: ``normal``, ``curl_free``, ``div_free``,
+    ``harmonic``, ``remainder``), potentials ``f`` (band vertices) and ``g`` (interior
+    faces), their restriction to the level-set mesh (``surface``: ``(m0, 3)`` face fields and
+    ``f0``) and the :class:`hodge.core.HodgeReport`."""
 
-    normal: np.ndarray
-    curl_free: np.ndarray
-    div_free: np.ndarray
-    harmonic: np.ndarray
-    remainder: np.ndarray
-    f: np.ndarray
-    g: np.ndarray
-    surface: dict = field(default_factory=dict)
-    report: dict = field(default_factory=dict)
+    def __init__(self, parts, potentials, remainder, report, surface) -> None:
+        super().__init__(parts, potentials, remainder, report)
+        self.surface = surface
 
 
-class ImplicitDecomposer:
+class ImplicitDecomposer(HodgeDecomposer):
     """Operators, factorisations and the harmonic basis of one band, reused for every field.
 
     Parameters
@@ -98,18 +141,30 @@ class ImplicitDecomposer:
         The weight :math:`\\lambda` of the level-set term in :math:`\\Lambda_V` (report 2.3.1).
     edge_shift : float, default 1e-10
         Relative shift of the KKT factor behind :meth:`extrapolate_edge`.
-    metric : {"volume", "surface"}, default "volume"
+    weights : {"volume", "surface"}, default "volume"
         Inner product of the projections: the report's :math:`M_T` (tet volumes), or the
         level-set area in each tet (a quadrature of :math:`\\int_{S_0}`), which converges
-        under refinement where the volume metric does not (docs/implicit.md).
+        under refinement where the volume weights do not (docs/implicit.md). ``metric=`` is
+        the former name of this keyword and still works.
+    cross_check : bool, optional
+        Compare the harmonic space with the explicit one on the level-set mesh (principal
+        cosines, in the certificate). Default: when the level-set mesh has at most
+        :data:`CROSS_CHECK_MAX_FACES` faces.
     """
 
+    kind = "implicit"
+    harmonic_from = "projection"
+
     def __init__(self, band, *, harmonic: str = "rayleigh", samples: int | None = None,
-                 max_samples: int = 400, seed: int = 0, backend: str | None = None,
-                 lam: float = 1.0, edge_shift: float = 1e-10,
-                 metric: str = "volume") -> None:
+                 max_samples: int = MAX_SAMPLES, seed: int = 0, backend: str | None = None,
+                 lam: float = 1.0, edge_shift: float = 1e-10, weights: str | None = None,
+                 metric: str | None = None, cross_check: bool | None = None) -> None:
         if harmonic not in ("rayleigh", "report"):
             raise ValueError(f"harmonic must be 'rayleigh' or 'report', got {harmonic!r}")
+        if weights is not None and metric is not None and weights != metric:
+            raise ValueError(f"weights={weights!r} and metric={metric!r} disagree; metric is "
+                             "the former name of weights: pass one")
+        weights = weights or metric or "volume"
         t0 = time.perf_counter()
         self.band = band
         top = band.check_topology()
@@ -120,6 +175,7 @@ class ImplicitDecomposer:
         self.samples, self.max_samples, self.seed = samples, max_samples, seed
         self.backend = backend
         self.lam, self.edge_shift = float(lam), float(edge_shift)
+        self.cross_check = cross_check
         V, T, values = band.V, band.T, band.values - band.level
         self.V, self.T, self.values = V, T, values
         k = len(T)
@@ -133,48 +189,62 @@ class ImplicitDecomposer:
         self.C_phi, self.tau = iop.tangential_curl(self.faces, V, values, k)
         self.C_3 = iop.curl_3d(self.faces, k)
         self.perp = iop.normal_operator(self.normals)
-        self.metric = metric
-        self.M = self._metric_weights(metric)
+        self.weights = self.metric = weights
+        self.M = self._metric_weights(weights)
         self.timings = {"operators": time.perf_counter() - t0}
 
-    def _metric_weights(self, metric: str) -> np.ndarray:
+    def _metric_weights(self, weights: str) -> np.ndarray:
         r"""Diagonal (``3|T|``) of the inner product of the decomposition: ``"volume"`` is the
         report's :math:`M_T` (tet volumes); ``"surface"`` weights each tet by the area of the
         level-set mesh :math:`\mathcal{M}^0` inside it, a quadrature of the surface
         :math:`L^2` product :math:`\int_{S_0} u \cdot v` (tets without level-set area are
         refused)."""
-        if metric == "volume":
+        if weights == "volume":
             return self.mass["M_T"]
-        if metric != "surface":
-            raise ValueError(f"metric must be 'volume' or 'surface', got {metric!r}")
+        if weights != "surface":
+            raise ValueError(f"weights (metric) must be 'volume' or 'surface', got {weights!r}")
         surf = self.band.surface
         V0, F0 = surf.V0, surf.F0
-        area = 0.5 * np.linalg.norm(np.cross(V0[F0[:, 1]] - V0[F0[:, 0]],
-                                             V0[F0[:, 2]] - V0[F0[:, 0]]), axis=1)
+        area = triangle_areas(V0, F0)
         w = np.bincount(surf.face_tet, weights=area, minlength=len(self.T))
-        empty = np.nonzero(w <= 1e-12 * w.max())[0]
+        empty = np.nonzero(w <= EMPTY_AREA * w.max())[0]
         if empty.size:
-            raise ValueError(f"metric='surface' needs level-set area in every tet; {empty.size} "
-                             "tet(s) have none (use the crossing-tet band of tet_band, or "
-                             "metric='volume')")
+            raise ValueError(f"weights='surface' needs level-set area in every tet; "
+                             f"{empty.size} tet(s) have none (use the crossing-tet band of "
+                             "tet_band, or weights='volume')")
         return np.repeat(w, 3)
 
-    # ---------------------------------------------------------------- solvers (factor once)
-    @cached_property
-    def _solve_grad(self) -> PSDSolver:
-        t = time.perf_counter()
-        MT = sp.diags(self.M)
-        s = PSDSolver((self.G_phi.T @ MT @ self.G_phi).tocsc(), backend=self.backend)
-        self.timings["factor_grad"] = time.perf_counter() - t
-        return s
+    # ---------------------------------------------------------------- discretisation
+    def _build_inner_product(self) -> InnerProduct:
+        name = {"volume": "tet volumes M_T (report 2.3)",
+                "surface": "level-set area per tet"}[self.weights]
+        return InnerProduct(self.M, name=name)
 
-    @cached_property
-    def _solve_rot(self) -> PSDSolver:
-        t = time.perf_counter()
+    def _normal(self, x: np.ndarray) -> np.ndarray:
+        u = x.reshape(len(self.T), 3, -1)
+        return (np.einsum("tc,tcj->tj", self.normals, u)[:, None, :]
+                * self.normals[:, :, None]).reshape(x.shape)
+
+    def _build_ranges(self):
+        ip, backend = self.inner_product, self.backend
+
+        def psd(N):
+            return PSDSolver(N.tocsc(), backend=backend)
+
         inv = sp.diags(1.0 / self.M)
-        s = PSDSolver((self.C_phi @ inv @ self.C_phi.T).tocsc(), backend=self.backend)
-        self.timings["factor_rot"] = time.perf_counter() - t
-        return s
+        return [
+            PointwiseRange("normal", self._normal),
+            OperatorRange("curl_free", self.G_phi, inner=ip, solver=psd, potential="f",
+                          residual_scale=True, timings=self.timings,
+                          timing_key="factor_grad"),
+            OperatorRange("div_free", (inv @ self.C_phi.T).tocsr(), adjoint=self.C_phi,
+                          normal_matrix=(self.C_phi @ inv @ self.C_phi.T).tocsr(), inner=ip,
+                          solver=psd, potential="g", residual_scale=True,
+                          timings=self.timings, timing_key="factor_rot"),
+        ]
+
+    _solve_grad = property(lambda self: self.range_solver("curl_free"), doc="L_phi solver.")
+    _solve_rot = property(lambda self: self.range_solver("div_free"), doc="L_F solver.")
 
     @cached_property
     def L_H(self) -> sp.csr_matrix:
@@ -190,8 +260,6 @@ class ImplicitDecomposer:
     @cached_property
     def _vertex_extrapolator(self):
         """Sparse factor of :math:`N_V = A_V^T A_V = G^T M_T^* N G + \\lambda B_V^T B_V`."""
-        from dec.solvers import spd_factor
-
         t = time.perf_counter()
         Ms = sp.diags(self.mass["M_T_star"])
         N = sp.eye(3 * len(self.T), format="csr") - self.Pi
@@ -213,20 +281,15 @@ class ImplicitDecomposer:
     def _edge_extrapolator(self) -> dict:
         r"""Sparse LU of the regularised KKT matrix of report 2.3.2 (see
         :meth:`extrapolate_edge`)."""
-        import scipy.sparse.linalg as spla
-
         t = time.perf_counter()
         k = len(self.T)
         n = self.normals
         # orthonormal tangent frame per tet: the constraint rows along n vanish identically
         # (both JG_C and M^-1 C_phi^T give tangential fields), so keep 2 rows per tet
-        a = np.where(np.abs(n[:, :1]) < 0.9, [[1.0, 0, 0]], [[0, 1.0, 0]])
-        e1 = np.cross(n, a)
-        e1 /= np.linalg.norm(e1, axis=1, keepdims=True)
-        e2 = np.cross(n, e1)
+        frame = tangent_frames(n)                          # (k, 2, 3): e1, e2 per tet
         rows = np.repeat(np.arange(2 * k), 3)
         cols = (3 * np.repeat(np.arange(k), 2)[:, None] + np.arange(3)).reshape(-1)
-        E = sp.csr_matrix((np.stack([e1, e2], axis=1).reshape(-1), (rows, cols)),
+        E = sp.csr_matrix((frame.reshape(-1), (rows, cols)),
                           shape=(2 * k, 3 * k))
         JGC = iop.corner_rotated_gradient(self.V, self.T, n)
         W = sp.diags(1.0 / self.mass["M_T"]) @ self.C_phi.T
@@ -242,7 +305,7 @@ class ImplicitDecomposer:
                              self.edge_shift * scale * sp.eye(nF),
                              -self.edge_shift * scale * sp.eye(q)]).tocsc()
         KKT = sp.bmat([[LC, A.T], [A, None]]).tocsc()
-        lu = spla.splu((KKT + reg).tocsc())
+        lu = lu_factor((KKT + reg).tocsc())
         self.timings["factor_Lambda_F"] = time.perf_counter() - t
         return {"KKT": KKT, "lu": lu, "p": p, "q": q, "k": k, "nF": nF, "e0": e0, "W": W}
 
@@ -276,31 +339,9 @@ class ImplicitDecomposer:
         return gF[:, 0] if g0.ndim == 1 else gF
 
     # ---------------------------------------------------------------- projections
-    def _normal(self, x: np.ndarray) -> np.ndarray:
-        u = x.reshape(len(self.T), 3, -1)
-        return (np.einsum("tc,tcj->tj", self.normals, u)[:, None, :]
-                * self.normals[:, :, None]).reshape(x.shape)
-
-    def _grad(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        MT = self.M
-        Mx = MT[:, None] * x if x.ndim == 2 else MT * x
-        scale = np.linalg.norm(abs(self.G_phi).T @ np.abs(Mx), axis=0)
-        f = self._solve_grad.solve(self.G_phi.T @ Mx, scale=scale)
-        return self.G_phi @ f, f
-
-    def _rot(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        g = self._solve_rot.solve(self.C_phi @ x,
-                                  scale=np.linalg.norm(abs(self.C_phi) @ np.abs(x), axis=0))
-        w = (self.C_phi.T @ g) / (self.M if x.ndim == 1 else self.M[:, None])
-        return w, g
-
     def project_harmonic_space(self, x: np.ndarray) -> np.ndarray:
         r""":math:`P_H x = x - P_{normal} x - P_{grad} x - P_{rot} x` (columns allowed)."""
-        return x - self._normal(x) - self._grad(x)[0] - self._rot(x)[0]
-
-    def _inner(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        MT = self.M
-        return a.T @ (MT[:, None] * b if b.ndim == 2 else MT * b)
+        return self.core.complement(x)
 
     # ---------------------------------------------------------------- harmonic space
     @cached_property
@@ -308,7 +349,7 @@ class ImplicitDecomposer:
         """Orthonormal basis of ker H2 (dimension d) and the Rayleigh-Ritz data of L_H."""
         t = time.perf_counter()
         k = len(self.T)
-        m = self.samples or 2 * self.genus + 12
+        m = self.samples or 2 * self.genus + EXTRA_SAMPLES
         rng = np.random.default_rng(self.seed)
         w = np.sqrt(self.M)
         X = np.zeros((3 * k, 0))
@@ -327,7 +368,7 @@ class ImplicitDecomposer:
             # (genus 0) the projected samples are pure round-off and must count as zero. A
             # genuine direction keeps about sqrt(d / 2k) of a random input (>= 1e-4 here),
             # the projection error is ~1e-13
-            tol = 1e-8 * input_norm
+            tol = SAMPLE_RANK_TOL * input_norm
             d = int((s > tol).sum())
             if d < m or m >= self.max_samples:
                 break
@@ -336,16 +377,23 @@ class ImplicitDecomposer:
             raise TopologyError(
                 f"ker H2 has dimension >= {m}: too large to span by sampling; use a thinner "
                 "band (the crossing tets, tet_band's default) ")
-        Q = U[:, :d] / w[:, None]                         # M_T-orthonormal basis
+        Q = U[:, :d] / w[:, None]                         # M-orthonormal basis
         LQ = self.L_H @ Q
-        evals, evecs = np.linalg.eigh(Q.T @ LQ)
+        QLQ = Q.T @ LQ
+        evals, evecs = np.linalg.eigh(QLQ)
+        # Rayleigh quotients against the tet volumes, scaled by h^2 (the certificate's count)
+        if d:
+            MQ = Q.T @ (self.mass["M_T"][:, None] * Q)
+            rho = sla.eigh(0.5 * (QLQ + QLQ.T), 0.5 * (MQ + MQ.T), eigvals_only=True)
+            rho = rho * float(self.band.spacing) ** 2
+        else:
+            rho = np.zeros(0)
         self.timings["harmonic_space"] = time.perf_counter() - t
-        return {"Q": Q, "dim": d, "evals": evals, "evecs": evecs,
+        return {"Q": Q, "dim": d, "evals": evals, "evecs": evecs, "rho": rho,
                 "sv_gap": float(s[d] / s[d - 1]) if 0 < d < len(s) else 0.0,
                 "LQ_diag": np.einsum("ij,ij->j", Q, LQ)}
 
-    @cached_property
-    def _harmonic(self) -> np.ndarray:
+    def _select_harmonic(self) -> np.ndarray:
         kern = self._kernel
         two_g = 2 * self.genus
         if kern["dim"] < two_g:
@@ -353,91 +401,118 @@ class ImplicitDecomposer:
                                 "band cannot carry the harmonic fields of S0")
         Q = kern["Q"]
         if self.harmonic_method == "rayleigh":
-            H = Q @ kern["evecs"][:, :two_g]
-        else:                                              # the report's column selection
-            H = Q[:, np.argsort(kern["LQ_diag"])[:two_g]]
-        return H
+            return Q @ kern["evecs"][:, :two_g]
+        return Q[:, np.argsort(kern["LQ_diag"])[:two_g]]     # the report's column selection
+
+    def _cross_check(self, H: np.ndarray) -> Check:
+        """Principal cosines of the harmonic space restricted to M0 against the explicit
+        harmonic basis of M0 (the second discretisation)."""
+        from hodge import operators as ops
+        from hodge.explicit import Decomposer
+
+        name = "principal cosines vs explicit harmonic basis on M0 (min)"
+        surf = self.band.surface
+        run = self.cross_check
+        if run is None:
+            run = len(surf.F0) <= CROSS_CHECK_MAX_FACES
+        if not run:
+            return Check(name, None, threshold=COSINE_MIN, passed=True,
+                         detail=f"not run: M0 has {len(surf.F0)} faces > "
+                                f"{CROSS_CHECK_MAX_FACES} (pass cross_check=True)")
+        if H.shape[1] == 0:
+            return Check(name, None, threshold=COSINE_MIN, passed=True,
+                         detail="genus 0: no harmonic fields to compare")
+        t = time.perf_counter()
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                ex = Decomposer(surf.V0, surf.F0, backend=self.backend)
+                He = ex._harmonic_matrix()
+        except (ValueError, TopologyError) as exc:
+            self.timings["cross_check"] = time.perf_counter() - t
+            return Check(name, None, threshold=COSINE_MIN, passed=False,
+                         detail=f"the explicit decomposition of M0 failed: {exc}")
+        Hi = H.T.reshape(H.shape[1], len(self.T), 3)[:, surf.face_tet]
+        fn = ops.face_normals(ex.V, ex.F)
+        Hi = Hi - np.einsum("kij,ij->ki", Hi, fn)[:, :, None] * fn     # onto the face planes
+        ip = ex.inner_product
+        Qi, _, _ = ip.orthonormalise(Hi.reshape(len(Hi), -1).T)
+        cos = np.linalg.svd(ip.inner(He, Qi), compute_uv=False) if Qi.shape[1] else []
+        self.timings["cross_check"] = time.perf_counter() - t
+        low = float(np.min(cos)) if len(cos) == He.shape[1] == H.shape[1] else 0.0
+        return Check(name, round(low, 6), threshold=COSINE_MIN, passed=low >= COSINE_MIN,
+                     detail="cosines " + ", ".join(f"{c:.4f}" for c in cos)
+                            + f" ({He.shape[1]} explicit fields)")
+
+    def _build_harmonic_space(self) -> HarmonicSpace:
+        H = self._select_harmonic()
+        kern, two_g = self._kernel, 2 * self.genus
+        rho = kern["rho"]
+        count = int((rho < RAYLEIGH_THRESHOLD).sum())
+        top = self.band.topology
+        shown = ", ".join(f"{r:.2f}" for r in rho[: two_g + 2])
+        checks = (
+            Check("Rayleigh count: modes of ker H2 with lambda h^2 below threshold",
+                  count, two_g, threshold=RAYLEIGH_THRESHOLD, passed=count == two_g,
+                  detail=f"dim ker H2 = {kern['dim']}; lowest lambda h^2: {shown}"),
+            self._cross_check(H),
+            Check("band and level-set Betti numbers agree", top["band_betti"][:3],
+                  top["surface_betti"], passed=top["band_betti"][:3] == top["surface_betti"]),
+        )
+        method = ("P_H samples of ker H2, " + ("Rayleigh-Ritz of L_H (2g lowest)"
+                                               if self.harmonic_method == "rayleigh" else
+                                               "the report's column selection"))
+        return HarmonicSpace(basis=H, expected_dim=two_g,
+                             expected_source="gudhi b1 of the level-set mesh M0",
+                             method=method, checks=checks)
 
     def harmonic_basis(self) -> np.ndarray:
-        """``(2g, k, 3)`` M_T-orthonormal harmonic fields on the band (a copy)."""
-        H = self._harmonic
+        """``(2g, k, 3)`` M-orthonormal harmonic fields on the band (a copy)."""
+        H = self._harmonic_matrix()
         return H.T.reshape(H.shape[1], len(self.T), 3).copy()
 
     def spectral_gap(self) -> float:
         r""":math:`\lambda_{2g+1} / \lambda_{2g}` of :math:`L_H` on :math:`\ker H_2` (inf when
-        :math:`\dim\ker H_2 = 2g`; for genus 0 :math:`\lambda_1` itself is reported by
-        :meth:`report`)."""
+        :math:`\dim\ker H_2 = 2g` or for genus 0, where the lowest Rayleigh quotients are in
+        the report's ``rayleigh_quotients``)."""
         ev, two_g = self._kernel["evals"], 2 * self.genus
         if len(ev) <= two_g:
             return float("inf")
         return float(ev[two_g] / ev[two_g - 1]) if two_g > 0 else float("inf")
 
     # ---------------------------------------------------------------- decomposition
-    def _check_field(self, v) -> np.ndarray:
-        k = len(self.T)
-        arr = np.asarray(v)
-        if arr.shape != (k, 3):
-            raise ValueError(f"field must have shape ({k}, 3) (one vector per tet), got "
-                             f"{arr.shape}")
-        if arr.dtype == bool or not np.issubdtype(arr.dtype, np.number) or np.iscomplexobj(arr):
-            raise ValueError(f"field must be real, got dtype {arr.dtype}")
-        arr = np.array(arr, dtype=np.float64).reshape(-1)
-        if not np.isfinite(arr).all():
-            raise ValueError("field has NaN or inf")
-        return arr
+    def _prepare_field(self, v) -> tuple[np.ndarray, dict]:
+        return as_field(v, "field", len(self.T), 3, what="tet").reshape(-1), {}
 
-    def decompose(self, v) -> ImplicitDecomposition:
-        """Decompose a tet field ``v`` ``(k, 3)``; see the module docstring."""
-        x = self._check_field(v)
-        H = self._harmonic
-        t = time.perf_counter()
-        nrm = self._normal(x)
-        cf, f = self._grad(x)
-        df, g = self._rot(x)
-        coeffs = self._inner(H, x)
-        h = H @ coeffs
-        rem = x - nrm - cf - df - h
-        self.timings["solve"] = time.perf_counter() - t
-        parts = {"normal": nrm, "curl_free": cf, "div_free": df, "harmonic": h}
-        nv = float(np.sqrt(self._inner(x, x))) or 1.0
-        names = list(parts)
-        ortho = {f"{a}.{b}": abs(float(self._inner(parts[a], parts[b]))) / nv ** 2
-                 for i, a in enumerate(names) for b in names[i + 1:]}
-        k = len(self.T)
-        tangential = max(float(np.abs(self.perp @ p).max()) for p in (cf, df, h)) / max(
-            float(np.abs(x).max()), 1e-300)
+    def _report_details(self, x, parts, harmonic) -> dict:
         kern = self._kernel
         top = self.band.topology
-        report = {
-            "tets": k, "vertices": len(self.V), "surface_vertices": len(self.band.V0),
-            "surface_faces": len(self.band.F0),
+        tangential = max(float(np.abs(self.perp @ parts[p]).max())
+                         for p in ("curl_free", "div_free", "harmonic")) / max(
+            float(np.abs(x).max()), TINY)
+        return {
+            "tets": len(self.T), "vertices": len(self.V),
+            "surface_vertices": len(self.band.V0), "surface_faces": len(self.band.F0),
             "band_betti": top["band_betti"], "surface_betti": top["surface_betti"],
             "betti": top["surface_betti"], "genus": self.genus,
-            "expected_harmonic_dim": 2 * self.genus, "harmonic_dim": int(H.shape[1]),
             "ker_H2_dim": kern["dim"], "spectral_gap": self.spectral_gap(),
             "rayleigh_quotients": kern["evals"][: 2 * self.genus + 2].tolist(),
-            "harmonic_method": self.harmonic_method, "metric": self.metric,
-            "orthogonality_residual": max(ortho.values()), "orthogonality": ortho,
-            # |v - (normal + curl-free + div-free + harmonic)| / |v|: the part of v in ker H2
-            # beyond the 2g harmonic fields (zero when dim ker H2 = 2g)
-            "reconstruction_residual": float(np.linalg.norm(x - nrm - cf - df - h)
-                                             / max(np.linalg.norm(x), 1e-300)),
-            "kernel_remainder": float(np.sqrt(self._inner(rem, rem))) / nv,
-            "tangential_residual": tangential,
+            "rayleigh_h2": kern["rho"][: 2 * self.genus + 2].tolist(),
+            "harmonic_method": self.harmonic_method, "metric": self.weights,
+            "weights": self.weights, "tangential_residual": tangential,
             "refinement_steps": {"grad": self._solve_grad.last_steps,
                                  "rot": self._solve_rot.last_steps},
-            "backend": self._solve_grad.backend,
-            "timings": dict(self.timings),
         }
+
+    def _make_result(self, parts, potentials, remainder, report, x) -> ImplicitDecomposition:
+        k = len(self.T)
+        shaped = {name: p.reshape(k, 3) for name, p in parts.items()}
         surf = self.band.surface
-        face_tet = surf.face_tet
-        surface = {name: p.reshape(k, 3)[face_tet] for name, p in parts.items()
-                   if name != "normal"}
-        surface["f0"] = surf.B_V @ f
-        return ImplicitDecomposition(
-            normal=nrm.reshape(k, 3), curl_free=cf.reshape(k, 3), div_free=df.reshape(k, 3),
-            harmonic=h.reshape(k, 3), remainder=rem.reshape(k, 3), f=f, g=g,
-            surface=surface, report=report)
+        surface = {name: p[surf.face_tet] for name, p in shaped.items() if name != "normal"}
+        surface["f0"] = surf.B_V @ potentials["f"]
+        parts_out = {n: shaped[n] for n in ("normal", "curl_free", "div_free", "harmonic")}
+        return ImplicitDecomposition(parts_out, potentials, remainder.reshape(k, 3), report,
+                                     surface)
 
 
 def decompose_implicit(phi_or_band, v=None, **kwargs) -> ImplicitDecomposition:

@@ -18,6 +18,15 @@ import numpy as np
 import scipy.sparse as sp
 
 from dec import SimplicialComplex
+from dec.geometry import (
+    ROUNDOFF_RTOL,
+    TINY,
+    VANISH_RTOL,
+    tet_interpolant_gradients,
+    tet_p1_gradients,
+    tet_signed_volumes,
+    triangle_double_normals,
+)
 
 __all__ = [
     "InteriorFaces",
@@ -37,23 +46,17 @@ __all__ = [
 
 
 def tet_volumes(V: np.ndarray, T: np.ndarray) -> np.ndarray:
-    r"""Signed volumes :math:`\det[b-a, c-a, d-a]/6` ``(k,)`` (positive for positive tets)."""
-    a = V[T[:, 0]]
-    return np.einsum("ij,ij->i", V[T[:, 1]] - a, np.cross(V[T[:, 2]] - a, V[T[:, 3]] - a)) / 6.0
+    r"""Signed volumes :math:`\det[b-a, c-a, d-a]/6` ``(k,)`` (positive for positive tets);
+    ``dec.geometry.tet_signed_volumes``."""
+    return tet_signed_volumes(V, T)
 
 
 def tet_gradients(V: np.ndarray, T: np.ndarray) -> np.ndarray:
     r"""Gradients of the barycentric coordinates, ``(k, 4, 3)``: ``[t, i]`` is
     :math:`\nabla B_{T[t,i], t} = n_{(j,k,l)} / (6 v_t)` (report 2.1), the inward area normal of
     the opposite face over six times the volume; computed as the rows of the inverse edge
-    matrix."""
-    E = np.stack([V[T[:, 1]] - V[T[:, 0]], V[T[:, 2]] - V[T[:, 0]], V[T[:, 3]] - V[T[:, 0]]],
-                 axis=1)                                   # (k, 3 edges, 3 comps)
-    inv = np.linalg.inv(E)                                 # columns: grads of lambda_1..3
-    g = np.empty((len(T), 4, 3))
-    g[:, 1:] = inv.transpose(0, 2, 1)
-    g[:, 0] = -g[:, 1:].sum(axis=1)
-    return g
+    matrix (``dec.geometry.tet_p1_gradients``)."""
+    return tet_p1_gradients(V, T)
 
 
 def gradient_3d(V: np.ndarray, T: np.ndarray, n_vertices: int) -> sp.csr_matrix:
@@ -73,9 +76,9 @@ def level_set_normals(V: np.ndarray, T: np.ndarray, values: np.ndarray) -> np.nd
     ValueError
         If :math:`\nabla\phi` vanishes in a tet (relative to the largest gradient).
     """
-    grad = np.einsum("tic,ti->tc", tet_gradients(V, T), values[T])
+    grad = tet_interpolant_gradients(V, T, values)
     norm = np.linalg.norm(grad, axis=1)
-    bad = np.nonzero(norm <= 1e-12 * max(norm.max(), 1e-300))[0]
+    bad = np.nonzero(norm <= VANISH_RTOL * max(norm.max(), TINY))[0]
     if bad.size:
         raise ValueError(f"grad phi vanishes in {bad.size} tet(s) (first: tet {int(bad[0])} "
                          f"{T[bad[0]].tolist()}); the method needs a non-vanishing gradient")
@@ -124,8 +127,7 @@ class InteriorFaces:
         self.t1 = np.where(s > 0, first, second)
         self.t2 = np.where(s > 0, second, first)
         self.vertices = sc.simplices(2)[self.index]
-        a, b, c = (V[self.vertices[:, i]] for i in range(3))
-        n = np.cross(b - a, c - a)
+        n = triangle_double_normals(V, self.vertices)
         self.area = 0.5 * np.linalg.norm(n, axis=1)
         self.normal = n / (2.0 * self.area[:, None])
 
@@ -197,7 +199,7 @@ def tangential_curl(faces: InteriorFaces, V: np.ndarray, values: np.ndarray,
     norm = np.linalg.norm(tau, axis=1)
     scale = np.abs(np.stack([fb - fa, fc - fa], axis=1)).max(axis=1) * \
         np.linalg.norm(pb - pa, axis=1)
-    flat = norm <= 1e-14 * np.maximum(scale, 1e-300)
+    flat = norm <= ROUNDOFF_RTOL * np.maximum(scale, TINY)
     if flat.any():                       # phi constant on the face: any in-plane direction
         tau[flat] = (pb - pa)[flat]
         norm[flat] = np.linalg.norm(tau[flat], axis=1)

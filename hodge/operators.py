@@ -15,6 +15,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from dec import SimplicialComplex
+from dec.geometry import triangle_areas, triangle_normals, triangle_p1_gradients
 
 __all__ = [
     "barycentric_gradients",
@@ -29,15 +30,16 @@ __all__ = [
 
 
 def face_areas(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    r""":math:`a_t = \tfrac12 |(b - a) \times (c - a)|`, shape ``(m,)``."""
-    return 0.5 * np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]),
-                                axis=1)
+    r""":math:`a_t = \tfrac12 |(b - a) \times (c - a)|`, shape ``(m,)``
+    (``dec.geometry.triangle_areas``)."""
+    return triangle_areas(V, F)
 
 
 def face_normals(V: np.ndarray, F: np.ndarray) -> np.ndarray:
-    r"""Unit normals :math:`n_t = (b-a)\times(c-a) / 2 a_t` of the oriented faces ``(m, 3)``."""
-    n = np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]])
-    return n / np.linalg.norm(n, axis=1, keepdims=True)
+    r"""Unit normals :math:`n_t = (b-a)\times(c-a) / 2 a_t` of the oriented faces ``(m, 3)``
+    (``dec.geometry.triangle_normals``; NaN rows for zero-area faces, which
+    :class:`hodge.explicit.Decomposer` refuses beforehand)."""
+    return triangle_normals(V, F, degenerate="nan")
 
 
 def barycentric_gradients(V: np.ndarray, F: np.ndarray) -> np.ndarray:
@@ -45,16 +47,10 @@ def barycentric_gradients(V: np.ndarray, F: np.ndarray) -> np.ndarray:
 
     :math:`\nabla B_{i,t} = n_t \times e_{jk} / (2 a_t)` for the oriented face ``(i, j, k)``
     (report 1.1); equivalently :math:`h/|h|^2` with :math:`h` the altitude vector from edge
-    ``jk`` to vertex ``i`` (independent of the orientation).
+    ``jk`` to vertex ``i`` (independent of the orientation). Computed by
+    ``dec.geometry.triangle_p1_gradients``.
     """
-    n = face_normals(V, F)
-    twice_area = 2.0 * face_areas(V, F)
-    out = np.empty((len(F), 3, 3))
-    for i in range(3):
-        j, k = (i + 1) % 3, (i + 2) % 3
-        e = V[F[:, k]] - V[F[:, j]]
-        out[:, i] = np.cross(n, e) / twice_area[:, None]
-    return out
+    return triangle_p1_gradients(V, F)
 
 
 def gradient(V: np.ndarray, F: np.ndarray, n_vertices: int) -> sp.csr_matrix:

@@ -10,6 +10,9 @@ import numpy as np
 
 __all__ = ["plot_parts"]
 
+# smallest side of the 3D box, relative to the largest: a flat mesh still gets a drawable box
+_MIN_ASPECT = 1e-9
+
 
 def plot_parts(V, F, parts: dict, path, *, title: str = "", max_arrows: int = 350,
                elev: float = 50.0, azim: float = -60.0) -> str:
@@ -52,7 +55,7 @@ def plot_parts(V, F, parts: dict, path, *, title: str = "", max_arrows: int = 35
         ax.set_xlim(lo[0], hi[0])
         ax.set_ylim(lo[1], hi[1])
         ax.set_zlim(lo[2], hi[2])
-        ax.set_box_aspect(np.maximum(hi - lo, 1e-9 * extent))
+        ax.set_box_aspect(np.maximum(hi - lo, _MIN_ASPECT * extent))
         ax.view_init(elev=elev, azim=azim)
         ax.set_axis_off()
         rms = float(np.sqrt(np.mean(mags[name] ** 2)))

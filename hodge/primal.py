@@ -18,6 +18,11 @@ Delaunay mesh; ``"barycentric"`` is always positive). The three parts are
 :math:`\star_1`-orthogonal. The harmonic space is spanned by the cohomology generators minus
 their exact parts, dimension :math:`b_1 = 2g`.
 
+It is an instance of the projection core (:mod:`hodge.core`): inner product
+:math:`\star_1`, ranges :math:`\operatorname{Im} d_0` and
+:math:`\operatorname{Im} \star_1^{-1} d_1^T`, harmonic space from the generators, certified
+by the core's count of directions orthogonal to both ranges against gudhi's :math:`b_1`.
+
 Conversions to and from face fields (:class:`hodge.Decomposer`'s space):
 :func:`face_field_to_cochain` integrates a face field along each edge (mean of the two faces),
 :func:`hodge.operators.local_potential_field` turns a closed cochain into a face field.
@@ -28,13 +33,20 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from dec import TopologyError
 from dec.metric import star as hodge_star
 from dec.solvers import SingularSPDSolver
 from hodge import operators as ops
+from hodge.core import (
+    Check,
+    HarmonicSpace,
+    HodgeDecomposer,
+    HodgeDecomposition,
+    InnerProduct,
+    OperatorRange,
+)
 from hodge.explicit import Decomposer
 
-__all__ = ["PrimalDecomposer", "face_field_to_cochain"]
+__all__ = ["PrimalDecomposer", "PrimalDecomposition", "face_field_to_cochain"]
 
 
 def face_field_to_cochain(dcp: Decomposer, v: np.ndarray) -> np.ndarray:
@@ -48,7 +60,21 @@ def face_field_to_cochain(dcp: Decomposer, v: np.ndarray) -> np.ndarray:
     return np.einsum("ij,ij->i", mean, evec)
 
 
-class PrimalDecomposer:
+class PrimalDecomposition(HodgeDecomposition):
+    """Result of :meth:`PrimalDecomposer.decompose`: parts ``exact``, ``coexact``,
+    ``harmonic`` (edge cochains), potentials ``alpha`` and ``beta_tilde``, the report. Also
+    readable as the dict it used to be (``out["exact"]``, ``out["harmonic_dim"]``,
+    ``out["orthogonality_residual"]``, ``out["harmonic_residual"]``)."""
+
+    def __getitem__(self, key: str):
+        if key in self.parts:
+            return self.parts[key]
+        if key in self.potentials:
+            return self.potentials[key]
+        return self.report[key]
+
+
+class PrimalDecomposer(HodgeDecomposer):
     """DEC Hodge decomposition of 1-cochains on a closed oriented triangle mesh.
 
     Parameters
@@ -64,6 +90,9 @@ class PrimalDecomposer:
         If the chosen :math:`\\star_1` has non-positive entries (not Delaunay).
     """
 
+    kind = "primal"
+    harmonic_from = "remainder"
+
     def __init__(self, mesh, *, star: str = "circumcentric", backend: str | None = None):
         self.mesh = mesh if isinstance(mesh, Decomposer) else Decomposer(*mesh, backend=backend)
         sc = self.mesh.complex
@@ -78,58 +107,76 @@ class PrimalDecomposer:
         self.star2 = hodge_star(sc, 2, star).diagonal()
         self.d0 = sc.d(0)
         self.d1 = sc.boundary(2, oriented=True).T.tocsr()
-        _ncomp, vlab = self.mesh._components
-        S1 = sp.diags(s1)
-        self._solve_0 = SingularSPDSolver(self.d0.T @ S1 @ self.d0, vlab, self.mesh.backend)
-        flab = vlab[sc.index(0, sc.simplices(2)[:, :1])]
-        self._solve_2 = SingularSPDSolver(self.d1 @ sp.diags(1.0 / s1) @ self.d1.T, flab,
-                                          self.mesh.backend)
+        self.timings = {}
+        self._solve_0 = self.range_solver("exact")
+        self._solve_2 = self.range_solver("coexact")
         self.backend = self._solve_0.backend
-        self._harmonic = None
+
+    def _build_inner_product(self) -> InnerProduct:
+        return InnerProduct(self.star1, name=f"{self.star_kind} star_1 (dec.metric.star)")
+
+    def _build_ranges(self):
+        sc, ip = self.mesh.complex, self.inner_product
+        _ncomp, vlab = self.mesh._components
+        flab = vlab[sc.index(0, sc.simplices(2)[:, :1])]
+        backend = self.mesh.backend
+        inv = sp.diags(1.0 / self.star1)
+        return [
+            OperatorRange("exact", self.d0, inner=ip, potential="alpha", timings=self.timings,
+                          solver=lambda N: SingularSPDSolver(N, vlab, backend)),
+            OperatorRange("coexact", (inv @ self.d1.T).tocsr(), adjoint=self.d1,
+                          normal_matrix=(self.d1 @ inv @ self.d1.T).tocsr(), inner=ip,
+                          potential="beta_tilde", timings=self.timings,
+                          solver=lambda N: SingularSPDSolver(N, flab, backend)),
+        ]
 
     def inner(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         r""":math:`a^T \star_1 b` (columns allowed)."""
-        return a.T @ (self.star1[:, None] * b if b.ndim == 2 else self.star1 * b)
+        return self.inner_product.inner(a, b)
+
+    def _build_harmonic_space(self) -> HarmonicSpace:
+        from dec.cohomology import cohomology_basis
+
+        W = cohomology_basis(self.mesh.complex, tree=self.mesh.tree)
+        expected = self.mesh.topology["expected_harmonic_dim"]
+        if W.shape[1]:
+            W = W - self.d0 @ self._solve_0.solve(self.d0.T @ (self.star1[:, None] * W))
+        return HarmonicSpace(
+            basis=W, expected_dim=expected, expected_source="gudhi b1 (Z/2) of the surface",
+            method="cohomology generators minus their exact parts",
+            checks=(Check("cohomology generators", int(W.shape[1]), expected,
+                          passed=W.shape[1] == expected),))
 
     def harmonic_basis(self) -> np.ndarray:
         """``(n_E, 2g)`` star_1-orthonormal harmonic 1-cochains (closed and co-closed)."""
-        if self._harmonic is None:
-            from dec.cohomology import cohomology_basis
+        return self._harmonic_matrix().copy()
 
-            W = cohomology_basis(self.mesh.complex, tree=self.mesh.tree)
-            expected = self.mesh.topology["expected_harmonic_dim"]
-            if W.shape[1] != expected:
-                raise TopologyError(f"{W.shape[1]} generators, expected 2g = {expected}")
-            if expected:
-                alpha = self._solve_0.solve(self.d0.T @ (self.star1[:, None] * W))
-                H = W - self.d0 @ alpha
-                R = np.linalg.cholesky(self.inner(H, H)).T
-                W = np.linalg.solve(R.T, H.T).T
-            self._harmonic = W
-        return self._harmonic.copy()
-
-    def decompose(self, omega) -> dict:
-        r"""Return ``exact`` :math:`d_0\alpha`, ``coexact`` :math:`\delta_2\beta`, ``harmonic``
-        :math:`\gamma`, the potentials ``alpha``, ``beta_tilde`` and the residuals."""
+    def _prepare_field(self, omega) -> tuple[np.ndarray, dict]:
         nE = self.mesh.complex.n_simplices(1)
-        w = np.asarray(omega, dtype=np.float64)
-        if w.shape != (nE,) or not np.isfinite(w).all():
-            raise ValueError(f"omega must be a finite ({nE},) edge cochain, got {w.shape}")
-        alpha = self._solve_0.solve(self.d0.T @ (self.star1 * w))
-        bt = self._solve_2.solve(self.d1 @ w)
-        exact = self.d0 @ alpha
-        coexact = (self.d1.T @ bt) / self.star1
-        gamma = w - exact - coexact
-        H = self.harmonic_basis()
-        off = gamma - H @ self.inner(H, gamma) if H.shape[1] else gamma
-        nw = np.sqrt(self.inner(w, w)) or 1.0
-        parts = (exact, coexact, gamma)
-        ortho = max(abs(self.inner(parts[i], parts[j])) / nw ** 2
-                    for i in range(3) for j in range(i + 1, 3))
-        return {"exact": exact, "coexact": coexact, "harmonic": gamma, "alpha": alpha,
-                "beta_tilde": bt, "harmonic_dim": H.shape[1],
-                "orthogonality_residual": float(ortho),
-                "harmonic_residual": float(np.sqrt(self.inner(off, off)) / nw)}
+        w = np.asarray(omega)
+        if w.shape != (nE,) or w.dtype == bool or not np.issubdtype(w.dtype, np.number) \
+                or np.iscomplexobj(w):
+            raise ValueError(f"omega must be a finite real ({nE},) edge cochain, got shape "
+                             f"{w.shape} and dtype {w.dtype}")
+        w = np.array(w, dtype=np.float64)
+        if not np.isfinite(w).all():
+            raise ValueError(f"omega must be a finite ({nE},) edge cochain (it has NaN or inf)")
+        return w, {}
+
+    def _report_details(self, x, parts, harmonic) -> dict:
+        H = self._harmonic_matrix()
+        off = harmonic - H @ self.inner(H, harmonic) if H.shape[1] else harmonic
+        nx = self.inner_product.norm(x) or 1.0
+        return {"harmonic_residual": self.inner_product.norm(off) / nx,
+                "star": self.star_kind}
+
+    def _make_result(self, parts, potentials, remainder, report, x) -> PrimalDecomposition:
+        return PrimalDecomposition(parts, potentials, remainder, report)
+
+    def decompose(self, omega) -> PrimalDecomposition:
+        r"""Return ``exact`` :math:`d_0\alpha`, ``coexact`` :math:`\delta_2\beta`, ``harmonic``
+        :math:`\gamma`, the potentials ``alpha``, ``beta_tilde`` and the report."""
+        return super().decompose(omega)
 
     def harmonic_face_field(self, gamma: np.ndarray) -> np.ndarray:
         """Face field ``(m, 3)`` of a closed cochain (e.g. the harmonic part)."""

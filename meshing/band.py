@@ -77,6 +77,7 @@ import numpy as np
 from dec._validate import as_int, as_real
 from dec.complex import SimplicialComplex
 from dec.errors import TopologyError
+from dec.geometry import ROUNDOFF_RTOL, tet_interpolant_gradients, tet_signed_volumes
 from dec.primitives import kuhn_grid
 from meshing.marching import LevelSetMesh, _check_inputs, marching_tets
 
@@ -93,6 +94,12 @@ DEFAULT_RESOLUTION = 32
 
 MAX_RESOLUTION = 2048
 _SLAB = 1 << 20          # grid points evaluated per call of phi
+# relative slack of the narrow-band test |phi(c) - level| <= L R (1 + _LIPSCHITZ_SLACK): keeps
+# a block whose bound is met with equality up to round-off
+_LIPSCHITZ_SLACK = 1e-9
+# a box side within this many cubes of a whole number of cubes gets that number (round-off of
+# size / h must not add a cube)
+_CELL_ROUNDING = 1e-9
 
 
 # =============================================================================== helpers
@@ -118,20 +125,6 @@ def _fmt(x: float) -> str:
 def _fmt_box(lo, hi) -> str:
     return ("[[" + ", ".join(_fmt(v) for v in lo) + "], [" + ", ".join(_fmt(v) for v in hi)
             + "]]")
-
-
-def _p1_gradients(V: np.ndarray, T: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """(k, 3) gradient of the P1 interpolant of ``values`` in each tet."""
-    X = V[T]
-    E = X[:, 1:] - X[:, :1]                              # (k, 3, 3): rows are edge vectors
-    dv = values[T[:, 1:]] - values[T[:, :1]]             # (k, 3)
-    return np.linalg.solve(E, dv[..., None])[..., 0]
-
-
-def _signed_volumes(V: np.ndarray, T: np.ndarray) -> np.ndarray:
-    X = V[T]
-    return np.einsum("ij,ij->i", np.cross(X[:, 1] - X[:, 0], X[:, 2] - X[:, 0]),
-                     X[:, 3] - X[:, 0]) / 6.0
 
 
 def _crossing(pos_t: np.ndarray) -> np.ndarray:
@@ -343,7 +336,7 @@ class Band:
     @cached_property
     def grad_phi(self) -> np.ndarray:
         """``(k, 3)`` gradient of the P1 interpolant of :attr:`values` in each tet (read-only)."""
-        g = _p1_gradients(self.V, self.T, self.values)
+        g = tet_interpolant_gradients(self.V, self.T, self.values)
         g.setflags(write=False)
         return g
 
@@ -688,7 +681,7 @@ def _sample_grid(phi, lo: np.ndarray, step: np.ndarray, cells: np.ndarray, level
     R = 0.5 * BLOCK * float(np.linalg.norm(step))
     L = lipschitz(centers, R) if callable(lipschitz) else lipschitz
     L = np.broadcast_to(np.asarray(L, dtype=np.float64), pc.shape)
-    keep = (np.abs(pc - level) <= L * R * (1 + 1e-9) + margin).reshape(tuple(nb))
+    keep = (np.abs(pc - level) <= L * R * (1 + _LIPSCHITZ_SLACK) + margin).reshape(tuple(nb))
     for _ in range(rings):
         keep = _dilate(keep)
     pcg = pc.reshape(tuple(nb))
@@ -823,7 +816,7 @@ def tet_band(phi, resolution: int | None = None, bounds=None, level: float = 0.0
     # ---- grid of cubic cells
     size = b[1] - b[0]
     h = float(size.max()) / resolution
-    cells = np.maximum(1, np.ceil(size / h - 1e-9)).astype(np.int64)
+    cells = np.maximum(1, np.ceil(size / h - _CELL_ROUNDING)).astype(np.int64)
     center = 0.5 * (b[0] + b[1])
     lo = center - 0.5 * cells * h
     hi = lo + cells * h
@@ -929,9 +922,9 @@ def band_from_arrays(V, T, values, level: float = 0.0, *, snap: float | bool = F
     if betti not in ("auto", "gudhi", "duality"):
         raise ValueError(f"betti must be 'auto', 'gudhi' or 'duality', got {betti!r}")
     t0 = time.perf_counter()
-    vol = _signed_volumes(Vc, Tc)
+    vol = tet_signed_volumes(Vc, Tc)
     scale = float(np.abs(vol).max())
-    flat = np.abs(vol) <= 1e-14 * scale
+    flat = np.abs(vol) <= ROUNDOFF_RTOL * scale
     if flat.any():
         row = int(np.nonzero(flat)[0][0])
         raise ValueError(f"T row {row} {Tc[row].tolist()} is a flat tetrahedron (volume "
@@ -952,7 +945,8 @@ def band_from_arrays(V, T, values, level: float = 0.0, *, snap: float | bool = F
     n_snapped, tau = 0, 0.0
     if eps > 0:
         cross = _crossing(vals[Tw] >= level)
-        G = float(np.median(np.linalg.norm(_p1_gradients(Vc, Tw[cross], vals), axis=1)))
+        G = float(np.median(np.linalg.norm(tet_interpolant_gradients(Vc, Tw[cross], vals),
+                                           axis=1)))
         new, n_snapped, tau = _snap(vals[used0], level, spacing, G, eps)
         vals[used0] = new
     if not _crossing(vals[Tw] >= level).any():

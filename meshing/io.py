@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dec._validate import as_index_array, as_points
+from dec._validate import as_field, as_index_array, as_points
 
 __all__ = [
     "MeshReadError",
@@ -239,14 +239,16 @@ def write_mesh(path, V, S, *, cell_data: dict | None = None) -> None:
     V : (n, 3) float array
     S : (m, 3) or (m, 4) int array
     cell_data : dict, optional
-        name -> ``(m,)`` or ``(m, c)`` array. ``.vtu``, ``.vtk`` and ``.msh`` keep any number
-        of them (``.vtu`` for ParaView); ``.mesh`` keeps exactly one integer ``(m,)`` array.
+        name -> real, finite ``(m,)`` or ``(m, c)`` array (written with its dtype). ``.vtu``,
+        ``.vtk`` and ``.msh`` keep any number of them (``.vtu`` for ParaView); ``.mesh`` keeps
+        exactly one integer ``(m,)`` array.
 
     Raises
     ------
     ValueError
-        Malformed ``V``/``S``/``cell_data``, tets or cell data for a triangle-only format, an
-        unsupported extension, or cell data that the format cannot hold.
+        Malformed ``V``/``S``/``cell_data`` (shape, dtype, NaN/inf), tets or cell data for a
+        triangle-only format, an unsupported extension, or cell data that the format cannot
+        hold.
     """
     path = Path(path)
     Vc, Sc = _check_mesh(V, S)
@@ -257,6 +259,9 @@ def write_mesh(path, V, S, *, cell_data: dict | None = None) -> None:
         if not isinstance(key, str) or arr.ndim not in (1, 2) or arr.shape[0] != len(Sc):
             raise ValueError(f"cell_data[{key!r}] must be named by a str and have shape "
                              f"({len(Sc)},) or ({len(Sc)}, c), got {arr.shape}")
+        # real and finite; written with its own dtype (integer labels stay integer)
+        as_field(arr, f"cell_data[{key!r}]", len(Sc), arr.shape[1] if arr.ndim == 2 else None,
+                 what="cell")
         data[key] = [arr]
     if ext in TRIANGLE_FORMATS and Sc.shape[1] == 3 and not data:
         import igl
@@ -356,16 +361,7 @@ def open3d_level_set(V, T, values, level=0.0) -> tuple[np.ndarray, np.ndarray]:
 
     tm = to_open3d_tetra_mesh(V, T)
     n = len(tm.vertices)
-    vals = np.asarray(values)
-    if vals.dtype == bool or not (np.issubdtype(vals.dtype, np.floating)
-                                  or np.issubdtype(vals.dtype, np.integer)):
-        raise ValueError(f"values must be a real array, got dtype {vals.dtype}")
-    if vals.shape != (n,):
-        raise ValueError(f"values must have shape ({n},), got {vals.shape}")
-    vals = vals.astype(np.float64)
-    if not np.isfinite(vals).all():
-        i = int(np.nonzero(~np.isfinite(vals))[0][0])
-        raise ValueError(f"values has NaN or inf; first at vertex {i}")
+    vals = as_field(values, "values", n, what="vertex")
     lev = float(level)
     if not np.isfinite(lev):
         raise ValueError(f"level must be finite, got {level!r}")

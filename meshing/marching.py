@@ -45,7 +45,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 import scipy.sparse as sp
 
-from dec._validate import as_index_array, as_points, as_real
+from dec._validate import as_field, as_index_array, as_points, as_real
+from dec.geometry import tet_signed_volumes, triangle_areas, triangle_double_normals
 
 __all__ = ["LevelSetMesh", "marching_tets"]
 
@@ -53,6 +54,8 @@ __all__ = ["LevelSetMesh", "marching_tets"]
 _LOCAL_EDGES = np.array(list(itertools.combinations(range(4), 2)), dtype=np.int64)
 _EDGE_INDEX = {tuple(e): i for i, e in enumerate(_LOCAL_EDGES.tolist())}
 _CORNER_WEIGHTS = np.array([1, 2, 4, 8], dtype=np.uint8)
+# values beyond this magnitude are scaled down before differences are taken (no overflow)
+_OVERFLOW_SCALE = 1e300
 
 
 def _local_edge(i: int, j: int) -> int:
@@ -90,7 +93,7 @@ def _build_tables():
             apex, rest = (P[0], N) if len(P) == 1 else (N[0], P)
             cyc = [_local_edge(apex, r) for r in rest]
         pts = X[_LOCAL_EDGES[cyc]].mean(axis=1)
-        normal = np.cross(pts[1] - pts[0], pts[2] - pts[0])
+        normal = triangle_double_normals(pts, [[0, 1, 2]])[0]
         if normal @ grad < 0:
             cyc = [cyc[0], *cyc[:0:-1]]            # reverse, keeping the first vertex
         if len(P) == 2:
@@ -222,19 +225,7 @@ def _check_inputs(V, T, values, level):
         row = int(np.nonzero(rep)[0][0])
         raise ValueError(f"T row {row} repeats a vertex: {Tc[row].tolist()}; "
                          "a tetrahedron needs 4 distinct vertices")
-    arr = np.asarray(values)
-    if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.floating)
-                                 or np.issubdtype(arr.dtype, np.integer)):
-        raise ValueError(f"values must be a real array, got dtype {arr.dtype}")
-    if arr.shape != (n,):
-        raise ValueError(f"values must have shape ({n},) (one per row of V), got {arr.shape}")
-    vals = np.array(arr, dtype=np.float64, copy=True)
-    bad = ~np.isfinite(vals)
-    if bad.any():
-        i = int(np.nonzero(bad)[0][0])
-        raise ValueError(f"values has {int(bad.sum())} NaN/inf entr"
-                         f"{'y' if bad.sum() == 1 else 'ies'}; first at vertex {i} "
-                         f"(value {vals[i]}); values must be finite")
+    vals = as_field(values, "values", n, what="vertex")
     return Vc, Tc, vals, as_real("level", level)
 
 
@@ -336,8 +327,7 @@ def marching_tets(V, T, values, level=0.0) -> LevelSetMesh:
     B_F = _corner_interpolator(Tc, vertex_edge, t, edges0, edge_kind, edge_triangle, pe, pt,
                                count, k)
 
-    areas = 0.5 * np.linalg.norm(np.cross(V0[F0[:, 1]] - V0[F0[:, 0]],
-                                          V0[F0[:, 2]] - V0[F0[:, 0]]), axis=1)
+    areas = triangle_areas(V0, F0)
     mean = float(areas.mean())
     ratio = float(areas.min() / mean) if mean > 0 else 0.0
     used = np.zeros(n, dtype=bool)
@@ -358,7 +348,7 @@ def _crossing_parameter(fa, fb, lev, vals):
     cannot overflow.
     """
     scale = max(float(np.abs(vals).max()), abs(lev))
-    if scale > 1e300:
+    if scale > _OVERFLOW_SCALE:
         fa, fb, lev = fa / scale, fb / scale, lev / scale
     t = (lev - fa) / (fb - fa)
     return np.clip(t, 0.0, 1.0)
@@ -387,10 +377,7 @@ def _triangles(Vc, Ta, ca, active, eid, V0):
         F0[first[quad] + 1] = q[:, [0, 2, 3]]
 
     # flip the triangles of negatively oriented tets (tables are for positive volume)
-    X = Vc[Ta]
-    vol = np.einsum("ij,ij->i", np.cross(X[:, 1] - X[:, 0], X[:, 2] - X[:, 0]),
-                    X[:, 3] - X[:, 0])
-    flip = np.repeat(vol < 0, ntri)
+    flip = np.repeat(tet_signed_volumes(Vc, Ta) < 0, ntri)
     F0[flip, 1], F0[flip, 2] = F0[flip, 2].copy(), F0[flip, 1].copy()
     return F0, face_tet
 

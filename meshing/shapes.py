@@ -39,6 +39,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dec.errors import TopologyError
+from dec.geometry import TINY, VANISH_RTOL, enclosed_volume
 
 __all__ = [
     "CHUNK",
@@ -593,9 +594,7 @@ def mesh_sdf(V, F, *, name: str = "mesh") -> Shape:
     genus = sc.genus()
     Fo = np.ascontiguousarray(sc.orient().top_simplices, dtype=np.int64)
     # outward: positive signed volume (sum over components of the enclosed volumes)
-    a, b, cc = Vc[Fo[:, 0]], Vc[Fo[:, 1]], Vc[Fo[:, 2]]
-    vol = float(np.einsum("ij,ij->i", a, np.cross(b, cc)).sum()) / 6.0
-    if vol < 0:
+    if enclosed_volume(Vc, Fo) < 0:
         Fo = np.ascontiguousarray(Fo[:, [0, 2, 1]])
     Fo.setflags(write=False)
     sign_type = igl.SignedDistanceType.SIGNED_DISTANCE_TYPE_PSEUDONORMAL
@@ -611,7 +610,7 @@ def mesh_sdf(V, F, *, name: str = "mesh") -> Shape:
         d = p - C
         n = np.linalg.norm(d, axis=1)
         out = np.sign(S)[:, None] * _unit(d, n)
-        on = n <= 1e-12 * max(1.0, float(np.abs(p).max()))
+        on = n <= VANISH_RTOL * max(1.0, float(np.abs(p).max()))
         if on.any():
             out[on] = _unit(N[on], np.linalg.norm(N[on], axis=1))
         return out
@@ -704,7 +703,7 @@ def from_grid(values, bounds, *, name: str = "grid", genus: int | None = None,
 
     res = int(shape.max() - 1) if resolution is None else resolution
     slopes = [float(np.abs(np.diff(vals, axis=a)).max()) / step[a] for a in range(3)]
-    lip = max(float(np.sqrt(np.sum(np.square(slopes)))), 1e-300)
+    lip = max(float(np.sqrt(np.sum(np.square(slopes)))), TINY)
     return Shape(f, name=name, bounds=b, gradient=g, exact_sdf=False, genus=genus,
                  resolution=max(res, 2), lipschitz=lip,
                  description=f"trilinear interpolation of a {tuple(vals.shape)} grid over "

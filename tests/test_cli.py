@@ -213,7 +213,9 @@ def test_implicit_json(capsys, shape, genus):
     assert rep["genus"] == genus and rep["harmonic_dim"] == 2 * genus
     assert rep["band_betti"] == [1, 2 * genus, 1, 0]
     assert rep["orthogonality_residual"] < 1e-10
-    assert rep["spectral_gap"] > 3
+    # strict JSON: the infinite gap of genus 0 (no lambda_2g) is null, not "Infinity"
+    assert rep["spectral_gap"] > 3 if genus else rep["spectral_gap"] is None
+    assert rep["harmonic_status"] == "PASS" and rep["certificate"]["passed"]
 
 
 def test_implicit_surface_metric(capsys):

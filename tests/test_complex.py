@@ -353,3 +353,64 @@ def test_dimension_argument_checked():
     for bad in (-1, 3, 1.5, True):
         with pytest.raises(ValueError, match="dimension k"):
             sc.simplices(bad)
+
+
+# ---------------------------------------------------------------- module layering
+def test_delegations_to_the_operator_modules():
+    from dec.cohomology import cohomology_basis
+    from dec.laplacian import laplacian
+    from dec.metric import star
+
+    V, F = P.torus(n_major=8, n_minor=5)
+    sc = SimplicialComplex(F, points=V)
+    assert abs(sc.star(1) - star(sc, 1)).max() == 0
+    assert abs(sc.star(1, "circumcentric") - star(sc, 1, "circumcentric")).max() == 0
+    assert abs(sc.laplacian(0) - laplacian(sc, 0)).max() == 0
+    W = sc.cohomology_basis()
+    assert W.shape == (sc.n_simplices(1), 2)
+    np.testing.assert_array_equal(W, cohomology_basis(sc))
+    np.testing.assert_array_equal(sc.cohomology_basis(method="general"),
+                                  cohomology_basis(sc, method="general"))
+
+
+@pytest.mark.parametrize("bad", [np.array([[0, 1, 2]]), None, "sc", object(), [[0, 1, 2]]])
+def test_operators_check_for_a_complex_without_importing_it(bad):
+    from dec import Cochain
+    from dec.cohomology import cohomology_basis
+    from dec.laplacian import laplacian
+    from dec.metric import star, volumes
+
+    name = type(bad).__name__
+    for f in (lambda: star(bad, 0), lambda: volumes(bad, 0), lambda: laplacian(bad, 0)):
+        with pytest.raises(ValueError, match=f"^sc must be a SimplicialComplex, got {name}$"):
+            f()
+    with pytest.raises(TypeError, match=f"^sc must be a SimplicialComplex, got {name}$"):
+        cohomology_basis(bad)
+    with pytest.raises(ValueError, match=f"^complex must be a SimplicialComplex, got {name}$"):
+        Cochain(bad, 0, [1.0])
+
+
+def test_duck_typed_check_names_missing_attributes():
+    from dec.metric import star
+
+    class Half:
+        dim = 2
+        counts = (3, 3, 1)
+
+        def simplices(self, k):
+            return np.zeros((0, k + 1), dtype=np.int64)
+
+    with pytest.raises(ValueError, match=r"got Half \(it has no attribute 'points', "
+                                         r"'n_simplices', 'index', 'boundary', 'd', "
+                                         r"'coface_count'\)$"):
+        star(Half(), 0)
+
+
+def test_is_prime_moved_to_validate_with_alias():
+    from dec._validate import is_prime
+    from dec.complex import _is_prime
+
+    assert _is_prime is is_prime
+    assert [p for p in range(-3, 40) if is_prime(p)] == [2, 3, 5, 7, 11, 13, 17, 19, 23, 29,
+                                                         31, 37]
+    assert is_prime(3001) and not is_prime(3003)

@@ -17,6 +17,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from oracle.implicit_reference import ReferenceImplicit
 
 import meshing
 from dec import TopologyError
@@ -25,7 +26,6 @@ from hodge import Decomposer
 from hodge import implicit_operators as iop
 from hodge import operators as ops
 from hodge.implicit import ImplicitDecomposer, decompose_implicit
-from hodge.reference import ReferenceImplicit
 
 
 # ================================================================================ helpers

@@ -1,11 +1,16 @@
 """dec.solvers: every available backend agrees; singular Laplacians handled exactly."""
 
+import ast
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
 
 from dec import SimplicialComplex, SolverError
 from dec import primitives as P
+from dec import solvers as S
 from dec.solvers import SingularSPDSolver, available_backends, cg, lsqr, spd_factor
 
 
@@ -105,3 +110,257 @@ def test_psd_solver_unknown_kernel_min_norm():
     # an inconsistent right-hand side cannot reach the tolerance
     with pytest.raises(SolverError, match="refinement"):
         PSDSolver(L, max_steps=5).solve(b + 1.0)
+
+
+# ----------------------------------------------------------------------------- the registry
+def spd_matrix():
+    sc = SimplicialComplex(P.torus(n_major=8, n_minor=5)[1])
+    A = graph_laplacian(sc) + sp.eye(sc.n_simplices(0))
+    return A.tocsc()
+
+
+def kkt_matrix(seed=5):
+    """[[K, B^T], [B, 0]]: symmetric indefinite (a saddle point system)."""
+    rng = np.random.default_rng(seed)
+    K = spd_matrix()
+    n = K.shape[0]
+    B = sp.random(6, n, density=0.3, random_state=seed, format="csr") + \
+        sp.csr_matrix((np.ones(6), (np.arange(6), rng.choice(n, 6, replace=False))), (6, n))
+    return sp.bmat([[K, B.T], [B, None]], format="csc")
+
+
+def test_default_backends_unchanged():
+    want = ["cholmod", "scipy"] if S.importable("sksparse.cholmod") else ["scipy"]
+    assert available_backends() == want
+    assert available_backends("spd") == want
+    assert S.default_backend() == want[0]
+    assert available_backends("general") == ["superlu"]
+    assert S.default_backend("general") == "superlu"
+    assert S.registered_backends("spd")[:2] == ["cholmod", "scipy"]
+    with pytest.raises(ValueError, match="kind must be one of"):
+        available_backends("psd")
+
+
+@pytest.mark.parametrize("backend", available_backends())
+def test_every_spd_backend_implements_the_protocol(backend):
+    A = spd_matrix()
+    f = spd_factor(A, backend)
+    assert isinstance(f, S.Factor) and isinstance(f, S.BaseFactor)
+    assert f.backend == backend and f.shape == A.shape
+    cls = {"cholmod": S.CholmodFactor, "scipy": S.SuperLUSPDFactor}[backend]
+    assert type(f) is cls
+    # a factor holds at least the lower triangle of A, 12 bytes per entry
+    assert isinstance(f.nbytes, int)
+    assert f.nbytes >= S.BYTES_PER_ENTRY * sp.tril(A).nnz
+    assert f.nbytes < S.BYTES_PER_ENTRY * A.shape[0] ** 2
+    B = np.random.default_rng(1).standard_normal((A.shape[0], 2))
+    X = f.solve(B)
+    assert X.shape == B.shape and np.linalg.norm(A @ X - B) < 1e-12 * np.linalg.norm(B)
+    x = f.solve(B[:, 0])
+    assert x.shape == (A.shape[0],) and np.abs(x - X[:, 0]).max() < 1e-13
+    e = spd_factor(sp.csc_matrix((0, 0)), backend)
+    assert e.nbytes == 0 and e.solve(np.zeros(0)).shape == (0,)
+    assert e.solve(np.zeros((0, 3))).shape == (0, 3)
+
+
+def test_spd_factor_class_still_works():
+    A = spd_matrix()
+    b = np.arange(A.shape[0], dtype=float)
+    for backend in [*available_backends(), None]:
+        f = S.SPDFactor(A, backend)
+        assert f.backend == (backend or S.default_backend())
+        assert f.shape == A.shape and f.nbytes > 0
+        assert np.linalg.norm(A @ f.solve(b) - b) < 1e-12 * np.linalg.norm(b)
+        assert isinstance(f, S.Factor)
+    with pytest.raises(ValueError, match="backend"):
+        S.SPDFactor(A, "superlu")                  # a general backend, not an SPD one
+
+
+def test_lu_factor_general_and_indefinite_matrices():
+    rng = np.random.default_rng(2)
+    n = 30
+    A = (sp.random(n, n, density=0.1, random_state=3) + 4 * sp.eye(n)).tocsr()
+    assert abs(A - A.T).max() > 0                  # really non-symmetric
+    f = S.lu_factor(A)
+    assert type(f) is S.SuperLUFactor and f.backend == "superlu"
+    assert f.nbytes >= S.BYTES_PER_ENTRY * n
+    B = rng.standard_normal((n, 3))
+    assert np.linalg.norm(A @ f.solve(B) - B) < 1e-12 * np.linalg.norm(B)
+    K = kkt_matrix()
+    w = np.linalg.eigvalsh(K.toarray())
+    assert w.min() < -1e-8 and w.max() > 1e-8     # indefinite
+    b = rng.standard_normal(K.shape[0])
+    x = S.lu_factor(K, "superlu").solve(b)
+    assert np.linalg.norm(K @ x - b) < 1e-10 * np.linalg.norm(b)
+    with pytest.raises(SolverError, match="singular"):
+        S.lu_factor(sp.csc_matrix(np.array([[1.0, 2.0], [2.0, 4.0]])))
+    with pytest.raises(ValueError, match=r"backend must be one of \['superlu'\]"):
+        S.lu_factor(A, backend="scipy")            # an SPD backend, not a general one
+    with pytest.raises(ValueError, match="square"):
+        S.lu_factor(sp.eye(2, 3).tocsr())
+
+
+def test_solvers_report_backend_and_nbytes(two_tori):
+    L = graph_laplacian(two_tori)
+    _, labels = two_tori.connected_components()
+    for backend in available_backends():
+        s = SingularSPDSolver(L, labels, backend)
+        assert s.backend == backend and s.nbytes == s._factor.nbytes > 0
+        p = S.PSDSolver(L, backend=backend)
+        assert p.backend == backend and p.nbytes == p._factor.nbytes > 0
+        assert p.delta == S.PSD_SHIFT * np.abs(L.diagonal()).mean()
+        assert (p.rtol, p.max_steps) == (S.PSD_RTOL, S.PSD_MAX_STEPS)
+    assert SingularSPDSolver(L, labels).backend == S.default_backend()
+
+
+def test_inputs_not_mutated():
+    A = spd_matrix()
+    # the same matrix with unsorted row indices in every column (not canonical): SuperLU
+    # sorts indices in place, which must happen on a copy, not on the caller's arrays
+    M = A.copy()
+    for j in range(M.shape[1]):
+        col = slice(M.indptr[j], M.indptr[j + 1])
+        M.indices[col] = M.indices[col][::-1].copy()
+        M.data[col] = M.data[col][::-1].copy()
+    M.has_sorted_indices = False
+    assert not M.has_canonical_format
+    before = (M.data.copy(), M.indices.copy(), M.indptr.copy())
+    b = np.ones(A.shape[0])
+    b0 = b.copy()
+    for backend in available_backends():
+        x = spd_factor(M, backend).solve(b)
+        assert np.linalg.norm(A @ x - b) < 1e-10 * np.linalg.norm(b)
+    S.lu_factor(M).solve(b)
+    S.triangular_solve(sp.tril(A, format="csr"), b)
+    for arr, old in zip((M.data, M.indices, M.indptr), before, strict=True):
+        np.testing.assert_array_equal(arr, old)
+    np.testing.assert_array_equal(b, b0)
+
+
+def test_triangular_solve():
+    rng = np.random.default_rng(6)
+    n = 25
+    R = sp.random(n, n, density=0.2, random_state=7).toarray()
+    Lo = sp.csr_matrix(np.tril(R, -1) + np.diag(rng.uniform(1, 2, n)))
+    B = rng.standard_normal((n, 2))
+    np.testing.assert_allclose(S.triangular_solve(Lo, B), np.linalg.solve(Lo.toarray(), B),
+                               rtol=1e-12, atol=1e-12)
+    U = Lo.T.tocsc()
+    x = S.triangular_solve(U, B[:, 0], lower=False)
+    assert x.shape == (n,)
+    np.testing.assert_allclose(U @ x, B[:, 0], rtol=1e-12, atol=1e-12)
+    # integer unit-diagonal systems come out as exact integers (as the cohomology needs)
+    I = sp.csr_matrix(np.triu(np.ones((4, 4))))
+    assert S.triangular_solve(I, np.array([4.0, 3, 2, 1]), lower=False).tolist() == [1, 1, 1, 1]
+    with pytest.raises(SolverError, match="singular"):
+        S.triangular_solve(sp.csr_matrix(np.array([[1.0, 0], [1, 0]])), np.ones(2))
+    with pytest.raises(ValueError, match="right-hand side"):
+        S.triangular_solve(Lo, np.ones(n + 1))
+    with pytest.raises(ValueError, match="NaN"):
+        S.triangular_solve(Lo, np.full(n, np.nan))
+    with pytest.raises(ValueError, match="square"):
+        S.triangular_solve(sp.eye(2, 3).tocsr(), np.ones(2))
+    assert S.triangular_solve(sp.csr_matrix((0, 0)), np.zeros(0)).shape == (0,)
+
+
+@pytest.fixture
+def scratch_backends():
+    """Remove every backend a test registers."""
+    before = {k: set(S.registered_backends(k)) for k in S.KINDS}
+    yield
+    for k in S.KINDS:
+        for name in set(S.registered_backends(k)) - before[k]:
+            S.unregister_backend(name, kind=k)
+
+
+class DenseFactor(S.BaseFactor):
+    """A toy backend: the dense inverse."""
+
+    def _factorize(self, A):
+        self._inv = np.linalg.inv(A.toarray())
+
+    def _solve(self, B):
+        return self._inv @ B
+
+    def _factor_nbytes(self):
+        return self._inv.nbytes
+
+
+def test_register_a_backend(scratch_backends, two_tori):
+    cls = S.register_backend("dense", kind="spd", priority=50)(DenseFactor)
+    assert cls is DenseFactor and DenseFactor.backend == "dense" and DenseFactor.kind == "spd"
+    assert "dense" in available_backends() and available_backends()[-1] == "dense"
+    assert S.default_backend() != "dense"                 # priority 50 > 0 and 10
+    A = spd_matrix()
+    f = spd_factor(A, "dense")
+    assert type(f) is DenseFactor and f.nbytes == 8 * A.shape[0] ** 2
+    b = np.ones(A.shape[0])
+    assert np.linalg.norm(A @ f.solve(b) - b) < 1e-10 * np.linalg.norm(b)
+    # usable by name everywhere a backend is taken
+    L = graph_laplacian(two_tori)
+    s = SingularSPDSolver(L, two_tori.connected_components()[1], backend="dense")
+    assert s.backend == "dense"
+    rhs = L @ np.random.default_rng(0).standard_normal(L.shape[0])
+    assert np.linalg.norm(L @ s.solve(rhs) - rhs) < 1e-9 * np.linalg.norm(rhs)
+    # the lowest priority number becomes the default
+    S.register_backend("dense-first", kind="spd", priority=-1)(
+        type("DenseFirst", (DenseFactor,), {}))
+    assert S.default_backend() == "dense-first" and available_backends()[0] == "dense-first"
+    assert spd_factor(A).backend == "dense-first"
+    S.unregister_backend("dense-first")
+    assert S.default_backend() in ("cholmod", "scipy")
+
+
+def test_unavailable_and_bad_registrations(scratch_backends):
+    S.register_backend("nowhere", kind="general", available=lambda: False)(
+        type("Nowhere", (DenseFactor,), {}))
+    assert "nowhere" in S.registered_backends("general")
+    assert "nowhere" not in available_backends("general")
+    with pytest.raises(ValueError, match="'nowhere' is not installed here"):
+        S.lu_factor(sp.eye(2).tocsc(), backend="nowhere")
+    with pytest.raises(ValueError, match="already registered"):
+        S.register_backend("superlu", kind="general")(type("Other", (DenseFactor,), {}))
+    assert S.registered_backends("general").count("superlu") == 1
+    with pytest.raises(ValueError, match="kind must be one of"):
+        S.register_backend("x", kind="psd")
+    with pytest.raises(ValueError, match="non-empty string"):
+        S.register_backend("")
+    with pytest.raises(ValueError, match="priority must be an integer"):
+        S.register_backend("x", priority=1.5)
+    with pytest.raises(ValueError, match=r"solve\(B\) method"):
+        S.register_backend("x")(type("NoSolve", (), {}))
+    with pytest.raises(ValueError, match="no spd backend named"):
+        S.unregister_backend("never-registered")
+    assert "x" not in S.registered_backends()
+
+
+def test_nan_solutions_are_caught(scratch_backends):
+    class Broken(DenseFactor):
+        def _solve(self, B):
+            return np.full_like(B, np.nan)
+
+    S.register_backend("broken", kind="spd", priority=99)(Broken)
+    with pytest.raises(SolverError, match="NaN or inf"):
+        spd_factor(sp.eye(3).tocsc(), "broken").solve(np.ones(3))
+
+
+def test_only_solvers_calls_scipy_sparse_linalg():
+    root = Path(__file__).resolve().parents[1] / "dec"
+    pattern = re.compile(r"scipy\.sparse\.linalg|\bspla\.|\bsplu\(|spsolve")
+    offenders = [f"{p.name}:{i}" for p in sorted(root.glob("*.py")) if p.name != "solvers.py"
+                 for i, line in enumerate(p.read_text(encoding="utf-8").splitlines(), 1)
+                 if pattern.search(line)]
+    assert not offenders, offenders
+    assert pattern.search((root / "solvers.py").read_text(encoding="utf-8"))
+
+
+def test_tolerances_are_named_constants():
+    tree = ast.parse((Path(S.__file__)).read_text(encoding="utf-8"))
+    literals = [n for n in ast.walk(tree) if isinstance(n, ast.Constant)
+                and isinstance(n.value, float) and 0 < n.value < 1e-3]
+    names = {t.id for n in tree.body if isinstance(n, ast.Assign) for t in n.targets
+             if isinstance(t, ast.Name)}
+    assert {"PSD_SHIFT", "PSD_RTOL", "CG_RTOL", "LSQR_TOL"} <= names
+    # every small float literal sits in a module-level constant assignment
+    consts = {id(n.value) for n in tree.body if isinstance(n, ast.Assign)}
+    assert all(id(n) in consts for n in literals), [n.lineno for n in literals]

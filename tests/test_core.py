@@ -1,0 +1,266 @@
+"""The projection core (``hodge.core``): one report type, inner products as a parameter, and a
+harmonic certificate that fails when the harmonic space is wrong (API and command line)."""
+
+import json
+
+import numpy as np
+import pytest
+from test_explicit import random_tangent_field
+
+import hodge.explicit as explicit_module
+import hodge.implicit as implicit_module
+import meshing
+from dec import SimplicialComplex
+from dec import primitives as P
+from hodge import Decomposer
+from hodge.cli import main
+from hodge.core import HarmonicSpace, HodgeDecomposition, HodgeReport, InnerProduct
+from hodge.explicit import face_mass_weights
+from hodge.implicit import ImplicitDecomposer
+from hodge.primal import PrimalDecomposer
+from meshing.io import write_mesh
+
+
+@pytest.fixture(scope="module")
+def acute_torus():
+    return P.torus(n_major=32, n_minor=16, staggered=True)
+
+
+def test_barycentric_face_mass_is_the_area(acute_torus):
+    V, F = acute_torus
+    sc = SimplicialComplex(F, points=V)
+    area = face_mass_weights(sc, "area")
+    np.testing.assert_allclose(face_mass_weights(sc, "barycentric"), area, rtol=1e-13)
+    np.testing.assert_allclose(face_mass_weights(sc, "galerkin"), area, rtol=1e-13)
+    circ = face_mass_weights(sc, "circumcentric")
+    assert np.abs(circ / area - 1).max() > 1e-3          # a different inner product
+    np.testing.assert_allclose(circ.sum(), area.sum(), rtol=1e-12)   # same total area
+
+
+def test_swapping_the_inner_product_changes_parts_keeps_orthogonality(acute_torus):
+    """The circumcentric star of dec.metric, transferred to the faces, against the face
+    areas: different parts, each set orthogonal in its own inner product, same dimension."""
+    V, F = acute_torus
+    v = random_tangent_field(V, F, 3)
+    res = {}
+    for kind in ("area", "circumcentric"):
+        dcp = Decomposer(V, F, inner_product=kind)
+        r = dcp.decompose(v)
+        res[kind] = (dcp, r)
+        rep = r.report
+        assert rep.passed and rep.harmonic_dim == rep.expected_harmonic_dim == 2
+        M = dcp.M_X
+        parts = [r.curl_free.reshape(-1), r.div_free.reshape(-1), r.harmonic.reshape(-1)]
+        norm2 = v.reshape(-1) @ (M @ v.reshape(-1))
+        for i in range(3):
+            for j in range(i + 1, 3):
+                assert abs(parts[i] @ (M @ parts[j])) < 1e-12 * norm2
+        assert rep.orthogonality_residual < 1e-12 and rep.reconstruction_residual < 1e-12
+        assert kind in rep.inner_product or "areas" in rep.inner_product
+    (d_a, r_a), (_, r_c) = res["area"], res["circumcentric"]
+    for name in ("curl_free", "div_free", "harmonic"):
+        diff = np.linalg.norm(getattr(r_a, name) - getattr(r_c, name))
+        assert diff > 1e-3 * np.linalg.norm(getattr(r_a, name)), name
+    # the parts of one inner product are not orthogonal in the other
+    M_a = d_a.M_X
+    cross = abs(r_c.curl_free.reshape(-1) @ (M_a @ r_c.div_free.reshape(-1)))
+    assert cross > 1e-8 * (v.reshape(-1) @ (M_a @ v.reshape(-1)))
+
+
+def test_user_face_weights(acute_torus):
+    V, F = acute_torus
+    w = np.random.default_rng(1).uniform(0.5, 2.0, len(F))
+    w_in = w.copy()
+    dcp = Decomposer(V, F, inner_product=w)
+    r = dcp.decompose(random_tangent_field(V, F, 4))
+    np.testing.assert_array_equal(w, w_in)                # not mutated
+    assert r.report.passed and r.report.orthogonality_residual < 1e-12
+    assert r.report.inner_product == "user face weights"
+    with pytest.raises(ValueError, match="positive"):
+        Decomposer(V, F, inner_product=-w)
+    with pytest.raises(ValueError, match="one per face"):
+        Decomposer(V, F, inner_product=w[:-1])
+    with pytest.raises(ValueError, match="inner_product must be one of"):
+        Decomposer(V, F, inner_product="cotan")
+
+
+def test_inner_product_validation():
+    with pytest.raises(ValueError, match="positive"):
+        InnerProduct(np.array([1.0, 0.0]))
+    with pytest.raises(ValueError, match="NaN"):
+        InnerProduct(np.array([1.0, np.nan]))
+    ip = InnerProduct(np.array([1.0, 4.0]))
+    assert ip.norm(np.array([0.0, 1.0])) == 2.0
+
+
+def test_one_report_type_strict_json_and_mapping():
+    V, F = P.torus()
+    res = Decomposer(V, F).decompose(random_tangent_field(V, F))
+    rep = res.report
+    assert isinstance(res, HodgeDecomposition) and isinstance(rep, HodgeReport)
+    d = rep.to_dict()
+    json.dumps(d, allow_nan=False)                        # strict JSON
+    assert d["harmonic_status"] == "PASS" and d["certificate"]["found_dim"] == 2
+    assert d["certificate"]["expected_source"].startswith("gudhi")
+    assert {c["name"] for c in d["certificate"]["checks"]} >= {
+        "kernel count 2|F| - rank G_V - rank JG_E"}
+    assert rep["harmonic_dim"] == rep.harmonic_dim == 2 and set(rep) == set(d)
+    assert d["solvers"]["curl_free"]["backend"] == rep.backend
+    assert {"factor_L_V", "factor_L_E", "solve", "certificate"} <= set(rep.timings)
+    with pytest.raises(AttributeError, match="no part or potential"):
+        _ = res.bogus
+
+
+def test_implicit_report_strict_json_with_infinite_gap():
+    band = meshing.tet_band(meshing.shapes.sphere())
+    res = ImplicitDecomposer(band).decompose(np.ones((len(band.T), 3)))
+    rep = res.report
+    assert rep["spectral_gap"] == float("inf")           # the raw value
+    d = rep.to_dict()
+    assert d["spectral_gap"] is None                      # strict JSON: null
+    json.dumps(d, allow_nan=False)
+    assert rep.passed and rep.certificate.found_dim == 0
+
+
+# ---------------------------------------------------------------- the certificate can fail
+class _DropOne(Decomposer):
+    """A deliberately broken variant: hands the core one harmonic field too few."""
+
+    def _build_harmonic_space(self):
+        s = super()._build_harmonic_space()
+        return HarmonicSpace(s.basis[:, 1:], s.expected_dim, s.expected_source, s.method,
+                             s.checks)
+
+
+class _GradientInstead(Decomposer):
+    """Broken: a gradient field in place of one harmonic field."""
+
+    def _build_harmonic_space(self):
+        s = super()._build_harmonic_space()
+        B = s.basis.copy()
+        B[:, 0] = self.G_V @ self.V[:, 0]
+        return HarmonicSpace(B, s.expected_dim, s.expected_source, s.method, s.checks)
+
+
+@pytest.mark.parametrize("cls, supplied", [(_DropOne, 1), (_GradientInstead, 2)])
+def test_certificate_fails_on_a_wrong_harmonic_space(cls, supplied):
+    V, F = P.torus()
+    dcp = cls(V, F)
+    res = dcp.decompose(random_tangent_field(V, F))
+    cert = res.report.certificate
+    assert not cert.passed and cert.status == "FAIL" and not res.report.passed
+    assert cert.expected_dim == 2 and cert.found_dim == 1 and cert.supplied_dim == supplied
+    assert res.report["harmonic_status"] == "FAIL" and res.report.harmonic_dim == 1
+    assert "found" in cert.failures()[0]
+    # the unexplained part shows: the parts no longer sum with the certified harmonic space
+    assert res.report.reconstruction_residual > 1e-3
+    if cls is _GradientInstead:                 # the gradient direction was measured, O(1)
+        assert max(cert.range_residuals) > 0.5
+
+
+def test_certificate_passes_on_the_correct_space_for_every_variant():
+    V, F = P.torus(n_major=32, n_minor=16, staggered=True)
+    dcp = Decomposer(V, F)
+    assert dcp.certificate.passed and dcp.certificate.found_dim == 2
+    assert max(dcp.certificate.range_residuals) < 1e-10
+    pd = PrimalDecomposer(dcp)
+    assert pd.certificate.passed and pd.certificate.found_dim == 2
+
+
+@pytest.fixture(scope="module")
+def torus_band():
+    return meshing.tet_band(meshing.shapes.torus())
+
+
+def test_implicit_certificate_evidence(torus_band):
+    dcp = ImplicitDecomposer(torus_band)
+    cert = dcp.certificate
+    assert cert.passed, cert.failures()
+    checks = {c.name.split(":")[0]: c for c in cert.checks}
+    assert checks["Rayleigh count"].value == 2 and dcp._kernel["dim"] == 4
+    cos = next(c for c in cert.checks if c.name.startswith("principal cosines"))
+    assert cos.value > 0.95                                # measured 0.966 (volume weights)
+    surf = ImplicitDecomposer(torus_band, weights="surface").certificate
+    cos_s = next(c for c in surf.checks if c.name.startswith("principal cosines"))
+    assert surf.passed and cos_s.value > 0.999             # measured 0.9993
+
+
+def test_implicit_rayleigh_count_can_fail(torus_band, monkeypatch):
+    monkeypatch.setattr(implicit_module, "RAYLEIGH_THRESHOLD", 1e-3)
+    cert = ImplicitDecomposer(torus_band).certificate
+    assert not cert.passed
+    assert any(f.startswith("Rayleigh count") for f in cert.failures())
+
+
+class _WrongModes(ImplicitDecomposer):
+    """Broken selection: the 2g grid modes of ker H2 with the HIGHEST Rayleigh quotients.
+    They are in ker H2, so the generic range check and the Rayleigh count (which does not
+    depend on the selection) pass; the second discretisation catches it."""
+
+    def _select_harmonic(self):
+        k = self._kernel
+        return k["Q"] @ k["evecs"][:, -2 * self.genus:]
+
+
+def test_cross_check_against_explicit_basis_catches_a_wrong_selection(torus_band):
+    cert = _WrongModes(torus_band).certificate
+    assert cert.found_dim == 2                             # generic check alone is fooled
+    assert not cert.passed
+    bad = [c for c in cert.checks if not c.passed]
+    assert [c.name for c in bad] == ["principal cosines vs explicit harmonic basis on M0 (min)"]
+    assert bad[0].value < 0.5
+
+
+def test_implicit_metric_keyword_still_works(torus_band):
+    a = ImplicitDecomposer(torus_band, metric="surface")
+    b = ImplicitDecomposer(torus_band, weights="surface")
+    np.testing.assert_array_equal(a.M, b.M)
+    assert a.weights == a.metric == "surface"
+    with pytest.raises(ValueError, match="disagree"):
+        ImplicitDecomposer(torus_band, weights="volume", metric="surface")
+
+
+# ---------------------------------------------------------------- command line: FAIL, exit 1
+def _break_explicit(monkeypatch):
+    orig = explicit_module.Decomposer._build_harmonic_space
+
+    def dropped(self):
+        s = orig(self)
+        return HarmonicSpace(s.basis[:, 1:], s.expected_dim, s.expected_source, s.method,
+                             s.checks)
+
+    monkeypatch.setattr(explicit_module.Decomposer, "_build_harmonic_space", dropped)
+
+
+def test_cli_decompose_prints_fail_and_exits_1(tmp_path, capsys, monkeypatch):
+    V, F = P.torus(n_major=16, n_minor=8)
+    path = tmp_path / "t.off"
+    write_mesh(path, V, F)
+    assert main(["decompose", str(path)]) == 0
+    assert "PASS" in capsys.readouterr().out
+    _break_explicit(monkeypatch)
+    assert main(["decompose", str(path)]) == 1
+    out = capsys.readouterr().out
+    assert "FAIL" in out and "PASS" not in out
+    assert main(["decompose", str(path), "--json"]) == 1
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["harmonic_status"] == "FAIL" and rep["certificate"]["found_dim"] == 1
+
+
+def test_cli_implicit_prints_fail_and_exits_1(capsys, monkeypatch):
+    monkeypatch.setattr(implicit_module, "RAYLEIGH_THRESHOLD", 1e-3)
+    assert main(["implicit", "--shape", "torus"]) == 1
+    out = capsys.readouterr().out
+    assert "FAIL" in out and "Rayleigh count" in out
+    assert main(["implicit", "--shape", "torus", "--json"]) == 1
+    assert json.loads(capsys.readouterr().out)["harmonic_status"] == "FAIL"
+
+
+@pytest.mark.parametrize("broken", ["explicit", "implicit"])
+def test_cli_demo_prints_fail_and_exits_1(tmp_path, capsys, monkeypatch, broken):
+    if broken == "explicit":
+        _break_explicit(monkeypatch)
+    else:
+        monkeypatch.setattr(implicit_module, "RAYLEIGH_THRESHOLD", 1e-3)
+    assert main(["demo", "--out", str(tmp_path)]) == 1
+    assert "FAIL" in capsys.readouterr().out
