@@ -32,12 +32,17 @@ def as_index_array(a, name: str, *, width: int | None = None, min_width: int = 1
     return out
 
 
+def _require_real(arr: np.ndarray, name: str) -> None:
+    """Refuse a bool, complex, object or string dtype (the message of every field check)."""
+    if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.floating)
+                                 or np.issubdtype(arr.dtype, np.integer)):
+        raise ValueError(f"{name} must be a real array, got dtype {arr.dtype}")
+
+
 def as_points(a, name: str = "V", *, dim: int | None = None) -> np.ndarray:
     """Return a read-only float64 copy of an (n, d) coordinate array, finite."""
     arr = np.asarray(a)
-    if not (np.issubdtype(arr.dtype, np.floating) or np.issubdtype(arr.dtype, np.integer)) \
-            or arr.dtype == bool:
-        raise ValueError(f"{name} must be a real array, got dtype {arr.dtype}")
+    _require_real(arr, name)
     if arr.ndim != 2:
         raise ValueError(f"{name} must be 2D (n, d), got shape {arr.shape}")
     if dim is not None and arr.shape[1] != dim:
@@ -50,13 +55,6 @@ def as_points(a, name: str = "V", *, dim: int | None = None) -> np.ndarray:
                          f"{out[row].tolist()}")
     out.setflags(write=False)
     return out
-
-
-def _require_real(arr: np.ndarray, name: str) -> None:
-    """Refuse a bool, complex, object or string dtype (the message of every field check)."""
-    if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.floating)
-                                 or np.issubdtype(arr.dtype, np.integer)):
-        raise ValueError(f"{name} must be a real array, got dtype {arr.dtype}")
 
 
 def as_field(a, name: str, rows: int, width: int | None = None, *,

@@ -25,6 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from dec._validate import _require_real
+
 __all__ = [
     "ROUNDOFF_RTOL",
     "TINY",
@@ -63,13 +65,12 @@ so the crossed pair is never close to parallel (``|n x a| >= sqrt(1 - 0.81) = 0.
 # --------------------------------------------------------------------------- input checks
 
 
-def _coords(V) -> np.ndarray:
-    arr = np.asarray(V)
-    if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.floating)
-                                 or np.issubdtype(arr.dtype, np.integer)):
-        raise ValueError(f"V must be a real array, got dtype {arr.dtype}")
+def _rows3(a, name: str, rows: str = "n") -> np.ndarray:
+    """A real ``(rows, 3)`` array as float64 (coordinates or vectors; NaN passes through)."""
+    arr = np.asarray(a)
+    _require_real(arr, name)
     if arr.ndim != 2 or arr.shape[1] != 3:
-        raise ValueError(f"V must have shape (n, 3), got {arr.shape}")
+        raise ValueError(f"{name} must have shape ({rows}, 3), got {arr.shape}")
     return np.asarray(arr, dtype=np.float64)
 
 
@@ -89,18 +90,12 @@ def _simplices(S, name: str, width: int, n: int) -> np.ndarray:
 
 
 def _mesh(V, S, name: str, width: int) -> tuple[np.ndarray, np.ndarray]:
-    Vc = _coords(V)
+    Vc = _rows3(V, "V")
     return Vc, _simplices(S, name, width, len(Vc))
 
 
 def _unit_vectors(a, name: str) -> np.ndarray:
-    arr = np.asarray(a)
-    if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.floating)
-                                 or np.issubdtype(arr.dtype, np.integer)):
-        raise ValueError(f"{name} must be a real array, got dtype {arr.dtype}")
-    if arr.ndim != 2 or arr.shape[1] != 3:
-        raise ValueError(f"{name} must have shape (k, 3), got {arr.shape}")
-    return np.asarray(arr, dtype=np.float64)
+    return _rows3(a, name, "k")
 
 
 # --------------------------------------------------------------------------- triangles

@@ -182,23 +182,26 @@ def _certificate_rows(report) -> dict:
     return rows
 
 
+def _print_result(title: str, report, mesh_rows: dict, check_rows: dict) -> bool:
+    """One printer for every decomposition's typed report: the mesh and topology rows of the
+    variant, the inner product, the certificate, the residuals, the variant's own residual
+    rows, the solver and the time of each stage. Returns the certificate's verdict."""
+    rows = {**mesh_rows, "inner product": report.inner_product, **_certificate_rows(report),
+            "orthogonality residual": f"{report.orthogonality_residual:.2e}",
+            "reconstruction residual": f"{report.reconstruction_residual:.2e}",
+            **check_rows, "solver backend": report.backend}
+    _print_report(title, rows, report.timings)
+    return report.passed
+
+
 def _print_decomposition(title: str, res) -> bool:
-    rep = res.report
-    d = rep.details
-    rows = {
+    d = res.report.details
+    return _print_result(title, res.report, {
         "V / E / F": f"{d['vertices']} / {d['edges']} / {d['faces']}",
         "components": d["components"],
         "Betti numbers (gudhi, Z/2)": d["betti"],
         "genus (per component)": f"{d['genus']} {d['component_genera']}",
-        "inner product": rep.inner_product,
-        **_certificate_rows(rep),
-        "orthogonality residual": f"{rep.orthogonality_residual:.2e}",
-        "reconstruction residual": f"{rep.reconstruction_residual:.2e}",
-        "harmonic residual (off span)": f"{d['harmonic_residual']:.2e}",
-        "solver backend": rep.backend,
-    }
-    _print_report(title, rows, rep.timings)
-    return rep.passed
+    }, {"harmonic residual (off span)": f"{d['harmonic_residual']:.2e}"})
 
 
 def _write_parts(out_dir, V, F, res, v) -> list[str]:
@@ -274,26 +277,20 @@ def _implicit_field(dcp, kind: str, seed: int):
 
 
 def _print_implicit(title: str, res) -> bool:
-    rep = res.report
-    d = rep.details
+    d = res.report.details
     gap = d["spectral_gap"]
-    rows = {
+    return _print_result(title, res.report, {
         "band V / T": f"{d['vertices']} / {d['tets']}",
         "level set V0 / F0": f"{d['surface_vertices']} / {d['surface_faces']}",
         "Betti numbers band / level set (gudhi)": f"{d['band_betti']} / {d['surface_betti']}",
         "genus": d["genus"],
-        "inner product (weights)": f"{d['weights']}: {rep.inner_product}",
-        **_certificate_rows(rep),
+        "weights": d["weights"],
+    }, {
         "dim ker H2; spectral gap l(2g+1)/l(2g)":
             f"{d['ker_H2_dim']}; {'inf' if gap == float('inf') else f'{gap:.2f}'}",
-        "orthogonality residual": f"{rep.orthogonality_residual:.2e}",
-        "reconstruction residual": f"{rep.reconstruction_residual:.2e}",
-        "part of v in ker H2 beyond 2g": f"{rep.kernel_remainder:.2e}",
+        "part of v in ker H2 beyond 2g": f"{res.report.kernel_remainder:.2e}",
         "tangential residual": f"{d['tangential_residual']:.2e}",
-        "solver backend": rep.backend,
-    }
-    _print_report(title, rows, rep.timings)
-    return rep.passed
+    })
 
 
 def _run_implicit(shape: str, resolution, kind: str, seed: int, out_dir,

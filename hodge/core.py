@@ -486,7 +486,7 @@ class ProjectionCore:
             H, residuals = Q, ()
         found = int(H.shape[1])
         checks = (
-            Check("harmonic directions found (M-orthogonal to every range) vs gudhi",
+            Check("harmonic directions found",
                   found, space.expected_dim, passed=found == space.expected_dim,
                   detail=f"{B.shape[1]} supplied, {rank} independent, "
                          f"largest range component "

@@ -304,7 +304,7 @@ class Decomposer(HodgeDecomposer):
                       passed=int(count) == expected,
                       detail=f"rank G_V = {rank_G}, rank JG_E = {rank_JG} (pinned "
                              "factorisations)"),
-                Check("cohomology generators (tree-cotree)", int(W.shape[1]), expected,
+                Check("tree-cotree generators", int(W.shape[1]), expected,
                       passed=W.shape[1] == expected),
             ))
 

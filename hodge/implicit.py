@@ -410,7 +410,7 @@ class ImplicitDecomposer(HodgeDecomposer):
         from hodge import operators as ops
         from hodge.explicit import Decomposer
 
-        name = "principal cosines vs explicit harmonic basis on M0 (min)"
+        name = "principal cosines vs explicit on M0 (min)"
         surf = self.band.surface
         run = self.cross_check
         if run is None:
@@ -452,11 +452,11 @@ class ImplicitDecomposer(HodgeDecomposer):
         top = self.band.topology
         shown = ", ".join(f"{r:.2f}" for r in rho[: two_g + 2])
         checks = (
-            Check("Rayleigh count: modes of ker H2 with lambda h^2 below threshold",
+            Check("Rayleigh count (lambda h^2 < threshold)",
                   count, two_g, threshold=RAYLEIGH_THRESHOLD, passed=count == two_g,
                   detail=f"dim ker H2 = {kern['dim']}; lowest lambda h^2: {shown}"),
             self._cross_check(H),
-            Check("band and level-set Betti numbers agree", top["band_betti"][:3],
+            Check("band / level-set Betti numbers", top["band_betti"][:3],
                   top["surface_betti"], passed=top["band_betti"][:3] == top["surface_betti"]),
         )
         method = ("P_H samples of ker H2, " + ("Rayleigh-Ritz of L_H (2g lowest)"

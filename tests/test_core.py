@@ -176,7 +176,7 @@ def test_implicit_certificate_evidence(torus_band):
     dcp = ImplicitDecomposer(torus_band)
     cert = dcp.certificate
     assert cert.passed, cert.failures()
-    checks = {c.name.split(":")[0]: c for c in cert.checks}
+    checks = {c.name.split(" (")[0]: c for c in cert.checks}
     assert checks["Rayleigh count"].value == 2 and dcp._kernel["dim"] == 4
     cos = next(c for c in cert.checks if c.name.startswith("principal cosines"))
     assert cos.value > 0.95                                # measured 0.966 (volume weights)
@@ -207,7 +207,7 @@ def test_cross_check_against_explicit_basis_catches_a_wrong_selection(torus_band
     assert cert.found_dim == 2                             # generic check alone is fooled
     assert not cert.passed
     bad = [c for c in cert.checks if not c.passed]
-    assert [c.name for c in bad] == ["principal cosines vs explicit harmonic basis on M0 (min)"]
+    assert [c.name for c in bad] == ["principal cosines vs explicit on M0 (min)"]
     assert bad[0].value < 0.5
 
 
