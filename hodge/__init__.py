@@ -1,7 +1,7 @@
 """Helmholtz-Hodge decompositions built on the :mod:`dec` layer: explicit (triangle meshes,
 report Section 1), DEC 1-cochains (:mod:`hodge.primal`) and implicit (level sets on
 tetrahedral bands, report Section 2), each an instance of the projection core
-:mod:`hodge.core` (one report type with a harmonic certificate that can fail)."""
+:mod:`dec.projection` (one report type with a harmonic certificate that can fail)."""
 
 from hodge.completion import Completion, harmonic_completion
 from hodge.core import HarmonicCertificate, HodgeDecomposer, HodgeDecomposition, HodgeReport

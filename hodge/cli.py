@@ -171,7 +171,7 @@ def _print_json(obj) -> None:
 
 
 def _certificate_rows(report) -> dict:
-    """The certificate of a :class:`hodge.core.HodgeReport`, one row per check."""
+    """The certificate of a :class:`dec.projection.HodgeReport`, one row per check."""
     cert = report.certificate
     rows = {"harmonic dim: expected 2g / found":
             f"{cert.expected_dim} / {report.harmonic_dim}  {cert.status}"}

@@ -20,7 +20,7 @@ the cohomology generators of :mod:`dec.cohomology` (tree-cotree): each closed no
 its exact part is removed with the :math:`L_V` factor, and the 2g fields are
 :math:`M_X`-orthonormalised. Its dimension is checked against :math:`b_1` from gudhi.
 
-The decomposition is an instance of the projection core (:mod:`hodge.core`): the inner
+The decomposition is an instance of the projection core (:mod:`dec.projection`): the inner
 product (``inner_product``: the face areas of :func:`dec.metric.volumes`, or a face mass
 transferred from the vertex Hodge star :func:`dec.metric.star` of a chosen kind, or the
 user's own positive weights), the ranges :math:`\operatorname{Im} G_V` and
@@ -48,9 +48,7 @@ from dec import SimplicialComplex, TopologyError
 from dec import metric as dec_metric
 from dec._validate import as_field, as_index_array, as_points
 from dec.geometry import VANISH_RTOL
-from dec.solvers import SingularSPDSolver, default_backend
-from hodge import operators as ops
-from hodge.core import (
+from dec.projection import (
     Check,
     HarmonicSpace,
     HodgeDecomposer,
@@ -58,6 +56,8 @@ from hodge.core import (
     InnerProduct,
     OperatorRange,
 )
+from dec.solvers import SingularSPDSolver, default_backend
+from hodge import operators as ops
 
 __all__ = ["INNER_PRODUCTS", "Decomposer", "Decomposition", "decompose", "face_mass_weights"]
 
@@ -107,7 +107,7 @@ def face_mass_weights(sc: SimplicialComplex, kind: str = "area") -> np.ndarray:
 class Decomposition(HodgeDecomposition):
     """Result of :meth:`Decomposer.decompose`: ``curl_free``, ``div_free``, ``harmonic``
     (``(m, 3)`` face fields), the potentials ``f`` (vertices) and ``g`` (edges), ``report``
-    (a :class:`hodge.core.HodgeReport`) and ``remainder`` (the part of ``harmonic`` off the
+    (a :class:`dec.projection.HodgeReport`) and ``remainder`` (the part of ``harmonic`` off the
     certified harmonic space: zero to round-off)."""
 
 

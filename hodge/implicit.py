@@ -45,7 +45,7 @@ How it is made sparse (never forming :math:`\Lambda_V`, :math:`\Lambda_F`, ``R``
   columns of a given basis of :math:`\ker H_2` with the lowest :math:`h^T L_H h`) is available
   as ``harmonic="report"``; it depends on the basis.
 
-The decomposition is an instance of the projection core (:mod:`hodge.core`): the inner
+The decomposition is an instance of the projection core (:mod:`dec.projection`): the inner
 product (``weights``: ``"volume"``, the report's :math:`M_T`, or ``"surface"``, the level-set
 area per tet; the old keyword ``metric=`` still works), the ranges (normal, curl-free,
 divergence-free) and the harmonic space, with a certificate that can fail:
@@ -78,9 +78,7 @@ import scipy.sparse as sp
 from dec import TopologyError
 from dec._validate import as_field
 from dec.geometry import TINY, VANISH_RTOL, tangent_frames, triangle_areas
-from dec.solvers import PSDSolver, lu_factor, spd_factor
-from hodge import implicit_operators as iop
-from hodge.core import (
+from dec.projection import (
     Check,
     HarmonicSpace,
     HodgeDecomposer,
@@ -89,6 +87,8 @@ from hodge.core import (
     OperatorRange,
     PointwiseRange,
 )
+from dec.solvers import PSDSolver, lu_factor, spd_factor
+from hodge import implicit_operators as iop
 
 __all__ = ["COSINE_MIN", "RAYLEIGH_THRESHOLD", "WEIGHTS", "ImplicitDecomposer",
            "ImplicitDecomposition", "decompose_implicit"]
@@ -114,7 +114,7 @@ class ImplicitDecomposition(HodgeDecomposition):
     """Parts on the band (``(k, 3)`` tet fields: ``normal``, ``curl_free``, ``div_free``,
     ``harmonic``, ``remainder``), potentials ``f`` (band vertices) and ``g`` (interior
     faces), their restriction to the level-set mesh (``surface``: ``(m0, 3)`` face fields and
-    ``f0``) and the :class:`hodge.core.HodgeReport`."""
+    ``f0``) and the :class:`dec.projection.HodgeReport`."""
 
     def __init__(self, parts, potentials, remainder, report, surface) -> None:
         super().__init__(parts, potentials, remainder, report)

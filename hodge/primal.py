@@ -18,7 +18,7 @@ Delaunay mesh; ``"barycentric"`` is always positive). The three parts are
 :math:`\star_1`-orthogonal. The harmonic space is spanned by the cohomology generators minus
 their exact parts, dimension :math:`b_1 = 2g`.
 
-It is an instance of the projection core (:mod:`hodge.core`): inner product
+It is an instance of the projection core (:mod:`dec.projection`): inner product
 :math:`\star_1`, ranges :math:`\operatorname{Im} d_0` and
 :math:`\operatorname{Im} \star_1^{-1} d_1^T`, harmonic space from the generators, certified
 by the core's count of directions orthogonal to both ranges against gudhi's :math:`b_1`.
@@ -34,9 +34,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from dec.metric import star as hodge_star
-from dec.solvers import SingularSPDSolver
-from hodge import operators as ops
-from hodge.core import (
+from dec.projection import (
     Check,
     HarmonicSpace,
     HodgeDecomposer,
@@ -44,6 +42,8 @@ from hodge.core import (
     InnerProduct,
     OperatorRange,
 )
+from dec.solvers import SingularSPDSolver
+from hodge import operators as ops
 from hodge.explicit import Decomposer
 
 __all__ = ["PrimalDecomposer", "PrimalDecomposition", "face_field_to_cochain"]

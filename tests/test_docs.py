@@ -15,10 +15,10 @@ DOCS = ROOT / "docs"
 
 API_MODULES = [
     "dec", "dec.complex", "dec.cochain", "dec.metric", "dec.laplacian", "dec.cohomology",
-    "dec.solvers", "dec.primitives", "dec.geometry", "hodge", "hodge.core", "hodge.explicit",
-    "hodge.operators", "hodge.primal", "hodge.implicit", "hodge.implicit_operators",
-    "hodge.completion", "meshing", "meshing.shapes", "meshing.band", "meshing.marching",
-    "meshing.io",
+    "dec.solvers", "dec.primitives", "dec.geometry", "dec.projection",
+    "hodge", "hodge.core", "hodge.explicit", "hodge.operators", "hodge.primal", "hodge.implicit",
+    "hodge.implicit_operators", "hodge.completion",
+    "meshing", "meshing.shapes", "meshing.band", "meshing.marching", "meshing.io",
 ]
 
 

@@ -1,0 +1,637 @@
+r"""The projection core shared by every Helmholtz-Hodge decomposition (``hodge`` and ``dec``).
+
+It lives in the generic layer (it is linear algebra on cochains and fields, nothing specific
+to surfaces), so that decompositions of ``dec`` itself can be built on it as well as those of
+:mod:`hodge`; :mod:`hodge.core` re-exports it.
+
+Every decomposition here is the same computation. The discrete fields form
+:math:`X = \mathbb{R}^n` with the inner product :math:`\langle a, b\rangle_M = a^T M b`
+(``M`` sparse, symmetric positive definite: face areas, tet weights, a Hodge star). A variant
+supplies a list of mutually :math:`M`-orthogonal *ranges* (curl-free :math:`\operatorname{Im}
+G`, divergence-free :math:`\operatorname{Im} M^{-1} C^T`, normal fields, ...) and a basis of
+the *harmonic space*, the common :math:`M`-orthogonal complement of the ranges. The core then
+computes, for a field :math:`x`,
+
+.. math::
+
+    P_A x = A\,(A^T M A)^{+} A^T M x \quad\text{for each range } A, \qquad
+    h = \sum_i \langle q_i, x\rangle_M\, q_i, \qquad
+    r = x - \sum_A P_A x - h,
+
+one solve with the normal-equation matrix :math:`N_A = A^T M A` per range (factored once by a
+:mod:`dec.solvers` factory and reused for every field), and one typed :class:`HodgeReport`:
+orthogonality of the parts, reconstruction, per-stage timings, solver backends, and a
+:class:`HarmonicCertificate`.
+
+The certificate is computed, not asserted. Its generic check counts the directions of the
+supplied harmonic space that are :math:`M`-orthogonal to every range: with :math:`Q` an
+:math:`M`-orthonormal basis of the supplied space and :math:`R = \sum_A P_A Q`, the found
+dimension is the number of eigenvalues :math:`\sigma_i^2` of :math:`R^T M R` with
+:math:`\sigma_i \le` :data:`HARMONIC_TOL` (a harmonic field has no component in any range).
+That count is compared with the dimension expected from gudhi's Betti numbers; a space of the
+wrong dimension, or one holding a gradient, fails. Variants add their own evidence (an
+algebraic kernel count, a Rayleigh-spectrum cluster count, principal cosines against a
+second discretisation) as further :class:`Check` rows. PASS means every check passed.
+
+A variant is a subclass of :class:`HodgeDecomposer` that builds its discretisation only:
+:meth:`~HodgeDecomposer._build_inner_product`, :meth:`~HodgeDecomposer._build_ranges`,
+:meth:`~HodgeDecomposer._build_harmonic_space`, :meth:`~HodgeDecomposer._prepare_field` and
+:meth:`~HodgeDecomposer._make_result` (see docs/architecture.md).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+import scipy.sparse as sp
+
+from dec.geometry import TINY
+
+__all__ = [
+    "GRAM_RANK_TOL",
+    "HARMONIC_TOL",
+    "Check",
+    "HarmonicCertificate",
+    "HarmonicSpace",
+    "HodgeDecomposer",
+    "HodgeDecomposition",
+    "HodgeReport",
+    "InnerProduct",
+    "OperatorRange",
+    "PointwiseRange",
+    "ProjectionCore",
+    "Range",
+]
+
+#: A supplied harmonic direction counts as harmonic when its component in the ranges has
+#: relative M-norm at most this. Exact harmonic fields measure 1e-15 to 1e-12 here; a gradient
+#: or a co-gradient direction measures O(1).
+HARMONIC_TOL = 1e-6
+#: Relative eigenvalue of the Gram matrix under which supplied columns count as dependent.
+GRAM_RANK_TOL = 1e-10
+
+
+def _json_safe(value):
+    """Plain-Python, strict-JSON value: numpy scalars and arrays converted, non-finite floats
+    (``inf`` spectral gaps, ``nan``) become ``None``."""
+    if isinstance(value, Mapping):
+        return {str(k): _json_safe(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _json_safe(value.tolist())
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        return v if math.isfinite(v) else None
+    if hasattr(value, "to_dict"):
+        return value.to_dict()
+    return value
+
+
+# ---------------------------------------------------------------------------- inner product
+class InnerProduct:
+    r""":math:`\langle a, b\rangle_M = a^T M b` for ``M`` given as a positive diagonal (a
+    1-D array) or a sparse symmetric positive (semi)definite matrix.
+
+    Parameters
+    ----------
+    M : (n,) array or (n, n) scipy.sparse matrix
+    name : str
+        What it is (e.g. ``"face areas (dec.metric.volumes, k=2)"``), shown in the report.
+    """
+
+    def __init__(self, M, name: str = "M") -> None:
+        if sp.issparse(M):
+            if M.shape[0] != M.shape[1]:
+                raise ValueError(f"inner product must be square, got shape {M.shape}")
+            self.matrix = sp.csr_matrix(M, dtype=np.float64)
+            if self.matrix.nnz and not np.isfinite(self.matrix.data).all():
+                raise ValueError("inner product has NaN or inf entries")
+            d = self.matrix.diagonal()
+            off = self.matrix - sp.diags(d)
+            self.diagonal = d if off.nnz == 0 or not np.any(off.data) else None
+        else:
+            d = np.array(M, dtype=np.float64).reshape(-1)
+            if not np.isfinite(d).all():
+                raise ValueError("inner product weights have NaN or inf")
+            self.diagonal = d
+            self.matrix = sp.diags(d).tocsr()
+        if self.diagonal is not None and (self.diagonal <= 0).any():
+            bad = int(np.nonzero(self.diagonal <= 0)[0][0])
+            raise ValueError(f"inner product weights must be positive; entry {bad} is "
+                             f"{self.diagonal[bad]:.3e}")
+        self.name = name
+        self.n = self.matrix.shape[0]
+
+    def apply(self, x: np.ndarray) -> np.ndarray:
+        """``M x`` for a vector or a block of columns."""
+        if self.diagonal is not None:
+            return self.diagonal * x if x.ndim == 1 else self.diagonal[:, None] * x
+        return self.matrix @ x
+
+    def solve(self, x: np.ndarray) -> np.ndarray:
+        """``M^{-1} x`` (diagonal inner products only)."""
+        if self.diagonal is None:
+            raise NotImplementedError("M^-1 of a non-diagonal inner product is not formed")
+        return x / self.diagonal if x.ndim == 1 else x / self.diagonal[:, None]
+
+    def inner(self, a: np.ndarray, b: np.ndarray):
+        """``a^T M b`` (a number for vectors, a matrix for blocks of columns)."""
+        return a.T @ self.apply(b)
+
+    def norm(self, a: np.ndarray) -> float:
+        """``sqrt(a^T M a)`` of a vector."""
+        return float(np.sqrt(max(float(a @ self.apply(a)), 0.0)))
+
+    def orthonormalise(self, B: np.ndarray) -> tuple[np.ndarray, int, float]:
+        r"""An :math:`M`-orthonormal basis of the span of the columns of ``B``.
+
+        Returns ``(Q, rank, smallest)``: ``rank`` counts the eigenvalues of the Gram matrix
+        :math:`B^T M B / \max` above :data:`GRAM_RANK_TOL`, ``smallest`` is the smallest
+        normalised eigenvalue (1 for an orthonormal input)."""
+        if B.shape[1] == 0:
+            return B.copy(), 0, 1.0
+        gram = self.inner(B, B)
+        gram = 0.5 * (gram + gram.T)
+        evals, evecs = np.linalg.eigh(gram)
+        top = max(float(evals[-1]), TINY)
+        keep = evals > GRAM_RANK_TOL * top
+        Q = B @ (evecs[:, keep] / np.sqrt(evals[keep]))
+        return Q, int(keep.sum()), float(evals[0] / top)
+
+
+# ---------------------------------------------------------------------------- ranges
+class Range:
+    """A subspace of the fields whose :math:`M`-orthogonal projection is one part."""
+
+    name: str
+    potential: str | None = None
+
+    def project(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """``(P x, potential)`` for a vector or a block of columns."""
+        raise NotImplementedError
+
+    backend: str | None = None
+    nbytes: int | None = None
+
+
+class OperatorRange(Range):
+    r"""The image of a sparse operator ``A`` (fields = ``A p``): :math:`P x = A p` with
+    :math:`N p = A^T M x`, :math:`N = A^T M A` factored once by ``solver(N)``.
+
+    Parameters
+    ----------
+    name : str
+        Key of the part (``"curl_free"``, ``"div_free"``, ...).
+    A : sparse (n, p)
+    adjoint : sparse (p, n), optional
+        :math:`A^T M` when it has a simpler exact form (e.g. ``D = G^T M`` or ``C`` for
+        :math:`A = M^{-1} C^T`); default computed.
+    normal_matrix : sparse (p, p), optional
+        :math:`N = A^T M A` when it is already built (e.g. a cotan Laplacian).
+    solver : callable
+        ``solver(N)`` returns a factor-once object with ``solve(b)`` (a :mod:`dec.solvers`
+        class), created on first use.
+    potential : str, optional
+        Key of the potential ``p`` in the result (``"f"``, ``"g"``).
+    residual_scale : bool
+        Pass ``scale = | |A^T M| |x| |`` to ``solve`` (for :class:`dec.solvers.PSDSolver`,
+        whose residual check needs the size of the right-hand side before cancellation).
+    """
+
+    def __init__(self, name: str, A, *, solver: Callable, inner: InnerProduct,
+                 adjoint=None, normal_matrix=None, potential: str | None = None,
+                 residual_scale: bool = False, timings: dict | None = None,
+                 timing_key: str | None = None) -> None:
+        self.name, self.A, self.potential = name, sp.csr_matrix(A), potential
+        self.timing_key = timing_key or f"factor_{name}"
+        self._adjoint, self._normal = adjoint, normal_matrix
+        self._make_solver, self._inner = solver, inner
+        self.residual_scale = residual_scale
+        self._timings = timings if timings is not None else {}
+
+    @cached_property
+    def adjoint(self) -> sp.csr_matrix:
+        r""":math:`A^T M` (``p x n``)."""
+        if self._adjoint is not None:
+            return sp.csr_matrix(self._adjoint)
+        return sp.csr_matrix(self.A.T @ self._inner.matrix)
+
+    @cached_property
+    def normal_matrix(self) -> sp.csr_matrix:
+        r""":math:`N = A^T M A`."""
+        if self._normal is not None:
+            return sp.csr_matrix(self._normal)
+        return sp.csr_matrix(self.adjoint @ self.A)
+
+    @cached_property
+    def _abs_adjoint(self) -> sp.csr_matrix:
+        return abs(self.adjoint).tocsr()
+
+    @cached_property
+    def solver(self):
+        """The factored normal-equation solver (made on first use, timed as ``timing_key``,
+        default ``factor_<name>``)."""
+        t = time.perf_counter()
+        s = self._make_solver(self.normal_matrix)
+        self._timings[self.timing_key] = time.perf_counter() - t
+        return s
+
+    @property
+    def backend(self) -> str | None:
+        return getattr(self.solver, "backend", None)
+
+    @property
+    def nbytes(self) -> int | None:
+        return getattr(self.solver, "nbytes", None)
+
+    def project(self, x):
+        b = self.adjoint @ x
+        if self.residual_scale:
+            scale = np.linalg.norm(self._abs_adjoint @ np.abs(x), axis=0)
+            p = self.solver.solve(b, scale=scale)
+        else:
+            p = self.solver.solve(b)
+        return self.A @ p, p
+
+
+class PointwiseRange(Range):
+    """A range whose projection is pointwise and needs no solve (e.g. the normal fields
+    :math:`(v\\cdot n) n` of the implicit decomposition): ``project(x) -> P x``."""
+
+    def __init__(self, name: str, project: Callable[[np.ndarray], np.ndarray]) -> None:
+        self.name, self._project = name, project
+
+    def project(self, x):
+        return self._project(x), None
+
+
+# ---------------------------------------------------------------------------- certificate
+@dataclass(frozen=True)
+class Check:
+    """One line of a certificate: ``value`` compared with ``expected`` (or a ``threshold``)."""
+
+    name: str
+    value: Any
+    expected: Any = None
+    threshold: float | None = None
+    passed: bool = True
+    detail: str = ""
+
+    def to_dict(self) -> dict:
+        return _json_safe({"name": self.name, "value": self.value, "expected": self.expected,
+                           "threshold": self.threshold, "passed": self.passed,
+                           "detail": self.detail})
+
+
+@dataclass(frozen=True)
+class HarmonicSpace:
+    r"""What a variant hands the core: a basis of its harmonic space and how it was found.
+
+    ``basis`` is ``(n, d)`` (columns; the core :math:`M`-orthonormalises it), ``expected_dim``
+    the dimension the topology demands (from gudhi's Betti numbers, ``expected_source`` says
+    which), ``method`` how the space was built, ``checks`` the variant's own evidence."""
+
+    basis: np.ndarray
+    expected_dim: int
+    expected_source: str
+    method: str
+    checks: tuple[Check, ...] = ()
+
+
+@dataclass(frozen=True)
+class HarmonicCertificate:
+    """How the harmonic dimension was checked; ``passed`` only if every check passed."""
+
+    method: str
+    expected_dim: int
+    expected_source: str
+    found_dim: int
+    supplied_dim: int
+    range_residuals: tuple[float, ...]
+    checks: tuple[Check, ...]
+
+    @property
+    def passed(self) -> bool:
+        return all(c.passed for c in self.checks)
+
+    @property
+    def status(self) -> str:
+        return "PASS" if self.passed else "FAIL"
+
+    def failures(self) -> list[str]:
+        """One line per failed check."""
+        return [f"{c.name}: {c.value} (expected {c.expected}"
+                + (f", threshold {c.threshold:g}" if c.threshold is not None else "") + ")"
+                + (f"; {c.detail}" if c.detail else "")
+                for c in self.checks if not c.passed]
+
+    def to_dict(self) -> dict:
+        return _json_safe({
+            "status": self.status, "passed": self.passed, "method": self.method,
+            "expected_dim": self.expected_dim, "expected_source": self.expected_source,
+            "found_dim": self.found_dim, "supplied_dim": self.supplied_dim,
+            "range_residuals": list(self.range_residuals), "harmonic_tol": HARMONIC_TOL,
+            "checks": [c.to_dict() for c in self.checks]})
+
+
+# ---------------------------------------------------------------------------- report
+@dataclass(eq=False)
+class HodgeReport(Mapping):
+    r"""The one typed report of every decomposition.
+
+    Read-only mapping access (``report["harmonic_dim"]``) returns the raw values of
+    :meth:`to_dict` (``inf`` kept); :meth:`to_dict` is strict JSON (non-finite numbers become
+    ``null``) and is what ``--json`` prints. Variant-specific entries live in ``details``
+    (e.g. Betti numbers, counts, spectral gap); the keys of ``details`` and of the typed
+    fields are one flat namespace, as the command line has always printed it.
+    """
+
+    kind: str
+    parts: tuple[str, ...]
+    inner_product: str
+    expected_harmonic_dim: int
+    harmonic_dim: int
+    orthogonality: dict[str, float]
+    reconstruction_residual: float
+    kernel_remainder: float
+    backend: str | None
+    solvers: dict[str, dict]
+    timings: dict[str, float]
+    certificate: HarmonicCertificate
+    details: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def orthogonality_residual(self) -> float:
+        """Largest :math:`|\\langle p_i, p_j\\rangle_M| / |x|_M^2` over pairs of parts."""
+        return max(self.orthogonality.values(), default=0.0)
+
+    @property
+    def passed(self) -> bool:
+        """The certificate's verdict."""
+        return self.certificate.passed
+
+    def _raw(self) -> dict:
+        out = dict(self.details)
+        out.update({
+            "kind": self.kind, "parts": list(self.parts), "inner_product": self.inner_product,
+            "expected_harmonic_dim": self.expected_harmonic_dim,
+            "harmonic_dim": self.harmonic_dim,
+            "harmonic_status": self.certificate.status,
+            "orthogonality_residual": self.orthogonality_residual,
+            "orthogonality": dict(self.orthogonality),
+            "reconstruction_residual": self.reconstruction_residual,
+            "kernel_remainder": self.kernel_remainder,
+            "backend": self.backend, "solvers": self.solvers,
+            "timings": dict(self.timings), "certificate": self.certificate,
+        })
+        return out
+
+    def to_dict(self) -> dict:
+        """Strict-JSON dict of every entry (the ``--json`` output)."""
+        return _json_safe(self._raw())
+
+    def __getitem__(self, key: str):
+        raw = self._raw()
+        if key == "certificate":
+            return self.certificate.to_dict()
+        return raw[key]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._raw())
+
+    def __len__(self) -> int:
+        return len(self._raw())
+
+
+class HodgeDecomposition:
+    """Result of every decomposition: the parts (``parts[name]``, also as attributes), the
+    potentials (``potentials[name]``, also as attributes), the remainder ``r`` (the part of
+    ``x`` the ranges and the harmonic space do not explain; zero to round-off when the
+    decomposition is exact) and the :class:`HodgeReport`."""
+
+    def __init__(self, parts: dict, potentials: dict, remainder: np.ndarray,
+                 report: HodgeReport) -> None:
+        self.parts = dict(parts)
+        self.potentials = dict(potentials)
+        self.remainder = remainder
+        self.report = report
+
+    def __getattr__(self, name: str):
+        d = self.__dict__
+        if name in d.get("parts", {}):
+            return d["parts"][name]
+        if name in d.get("potentials", {}):
+            return d["potentials"][name]
+        raise AttributeError(f"{type(self).__name__} has no part or potential {name!r}; "
+                             f"parts: {list(d.get('parts', {}))}, potentials: "
+                             f"{list(d.get('potentials', {}))}")
+
+    def __repr__(self) -> str:
+        return (f"{type(self).__name__}(parts={list(self.parts)}, "
+                f"potentials={list(self.potentials)}, "
+                f"harmonic {self.report.certificate.status})")
+
+
+# ---------------------------------------------------------------------------- the core
+class ProjectionCore:
+    """Projections onto a list of mutually M-orthogonal ranges and a harmonic space."""
+
+    def __init__(self, inner: InnerProduct, ranges: Sequence[Range]) -> None:
+        names = [r.name for r in ranges]
+        if len(set(names)) != len(names):
+            raise ValueError(f"range names must be distinct, got {names}")
+        self.inner = inner
+        self.ranges = list(ranges)
+
+    def project_ranges(self, x: np.ndarray) -> tuple[dict, dict]:
+        """``({name: P x}, {potential name: potential})`` (vector or columns)."""
+        parts, pots = {}, {}
+        for r in self.ranges:
+            p, pot = r.project(x)
+            parts[r.name] = p
+            if r.potential is not None:
+                pots[r.potential] = pot
+        return parts, pots
+
+    def complement(self, x: np.ndarray) -> np.ndarray:
+        """:math:`x - \\sum_A P_A x`: the projection onto the harmonic space when the ranges
+        and the harmonic space fill the whole field space."""
+        parts, _ = self.project_ranges(x)
+        return x - sum(parts.values())
+
+    def certify(self, space: HarmonicSpace) -> tuple[np.ndarray, HarmonicCertificate]:
+        """M-orthonormal basis of the harmonic directions of ``space`` and its certificate."""
+        B = np.asarray(space.basis, dtype=np.float64)
+        if B.ndim != 2 or B.shape[0] != self.inner.n:
+            raise ValueError(f"harmonic basis must have shape ({self.inner.n}, d), got "
+                             f"{B.shape}")
+        Q, rank, _ = self.inner.orthonormalise(B)
+        if rank:
+            parts, _ = self.project_ranges(Q)
+            R = sum(parts.values())
+            K = self.inner.inner(R, R)
+            sig2, U = np.linalg.eigh(0.5 * (K + K.T))
+            sig = np.sqrt(np.clip(sig2, 0.0, None))
+            good = sig <= HARMONIC_TOL
+            H = Q @ U[:, good]
+            residuals = tuple(float(s) for s in sig)
+        else:
+            H, residuals = Q, ()
+        found = int(H.shape[1])
+        checks = (
+            Check("harmonic directions found",
+                  found, space.expected_dim, passed=found == space.expected_dim,
+                  detail=f"{B.shape[1]} supplied, {rank} independent, "
+                         f"largest range component "
+                         f"{max(residuals, default=0.0):.1e} (tol {HARMONIC_TOL:g})"),
+        ) + tuple(space.checks)
+        cert = HarmonicCertificate(method=space.method, expected_dim=space.expected_dim,
+                                   expected_source=space.expected_source, found_dim=found,
+                                   supplied_dim=int(B.shape[1]), range_residuals=residuals,
+                                   checks=checks)
+        return H, cert
+
+
+# ---------------------------------------------------------------------------- base variant
+class HodgeDecomposer:
+    """Base class of every decomposition: builds the core from the variant's discretisation
+    and runs :meth:`decompose`.
+
+    Subclasses implement
+
+    * ``_build_inner_product() -> InnerProduct``
+    * ``_build_ranges() -> list[Range]`` (mutually M-orthogonal)
+    * ``_build_harmonic_space() -> HarmonicSpace``
+    * ``_prepare_field(v) -> (x, info)``: validate and flatten (``info`` goes to the report)
+    * ``_make_result(parts, potentials, remainder, report, x)``
+
+    and may override ``_report_details(x, parts, harmonic) -> dict`` and
+    ``kind``/``harmonic_from`` (``"projection"``: ``h`` is the projection onto the certified
+    space, the remainder reported; ``"remainder"``: ``h = x - sum of range parts``, exact by
+    construction, its distance from the certified space reported as ``kernel_remainder``).
+    """
+
+    kind = "hodge"
+    harmonic_from = "projection"
+
+    def __init__(self) -> None:
+        self.timings: dict[str, float] = getattr(self, "timings", {})
+
+    # -- timing
+    @contextmanager
+    def _timed(self, stage: str):
+        t = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.timings[stage] = self.timings.get(stage, 0.0) + time.perf_counter() - t
+
+    # -- the core, built once
+    @cached_property
+    def inner_product(self) -> InnerProduct:
+        """The :class:`InnerProduct` of the decomposition."""
+        return self._build_inner_product()
+
+    @cached_property
+    def core(self) -> ProjectionCore:
+        """The :class:`ProjectionCore` of this discretisation."""
+        return ProjectionCore(self.inner_product, self._build_ranges())
+
+    @cached_property
+    def _certified(self) -> tuple[np.ndarray, HarmonicCertificate]:
+        space = self._build_harmonic_space()
+        with self._timed("certificate"):
+            return self.core.certify(space)
+
+    @property
+    def certificate(self) -> HarmonicCertificate:
+        """The :class:`HarmonicCertificate` of the harmonic space (computed once)."""
+        return self._certified[1]
+
+    def range_solver(self, name: str):
+        """The factored solver of the range ``name`` (made on first use)."""
+        for r in self.core.ranges:
+            if r.name == name and isinstance(r, OperatorRange):
+                return r.solver
+        raise KeyError(f"no operator range {name!r}; ranges: "
+                       f"{[r.name for r in self.core.ranges]}")
+
+    def _harmonic_matrix(self) -> np.ndarray:
+        """``(n, d)`` M-orthonormal certified harmonic basis."""
+        return self._certified[0]
+
+    # -- hooks
+    def _build_inner_product(self) -> InnerProduct:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _build_ranges(self) -> list[Range]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _build_harmonic_space(self) -> HarmonicSpace:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _prepare_field(self, v) -> tuple[np.ndarray, dict]:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def _make_result(self, parts, potentials, remainder, report, x):  # pragma: no cover
+        raise NotImplementedError
+
+    def _report_details(self, x, parts, harmonic) -> dict:
+        return {}
+
+    # -- the decomposition
+    def decompose(self, v):
+        """Decompose one field; returns the variant's :class:`HodgeDecomposition`."""
+        x, info = self._prepare_field(v)
+        core = self.core
+        H = self._harmonic_matrix()                     # factors and basis, made once
+        cert = self.certificate
+        with self._timed("solve"):
+            parts, pots = core.project_ranges(x)
+        t = time.perf_counter()
+        ip = core.inner
+        coeffs = ip.inner(H, x) if H.shape[1] else np.zeros(0)
+        h_proj = H @ coeffs if H.shape[1] else np.zeros_like(x)
+        explained = sum(parts.values())
+        if self.harmonic_from == "remainder":
+            h = x - explained
+        else:
+            h = h_proj
+        parts["harmonic"] = h
+        remainder = x - explained - h_proj
+        nx = ip.norm(x)
+        den = nx if nx > 0 else 1.0
+        names = list(parts)
+        ortho = {f"{a}.{b}": abs(float(ip.inner(parts[a], parts[b]))) / den ** 2
+                 for i, a in enumerate(names) for b in names[i + 1:]}
+        details = dict(info)
+        details["harmonic_coefficients"] = coeffs.tolist()
+        details.update(self._report_details(x, parts, h))
+        self.timings["checks"] = time.perf_counter() - t
+        first = next((r for r in core.ranges if isinstance(r, OperatorRange)), None)
+        report = HodgeReport(
+            kind=self.kind, parts=tuple(names), inner_product=ip.name,
+            expected_harmonic_dim=cert.expected_dim, harmonic_dim=int(H.shape[1]),
+            orthogonality=ortho,
+            # |x - (range parts + projection onto the certified harmonic space)| / |x|: the
+            # sum is checked with the harmonic part computed independently of the ranges
+            reconstruction_residual=float(np.linalg.norm(remainder)
+                                          / max(float(np.linalg.norm(x)), TINY)),
+            kernel_remainder=ip.norm(remainder) / den,
+            backend=first.backend if first is not None else None,
+            solvers={r.name: {"backend": r.backend, "nbytes": r.nbytes}
+                     for r in core.ranges if isinstance(r, OperatorRange)},
+            timings=dict(self.timings), certificate=cert, details=details)
+        return self._make_result(parts, pots, remainder, report, x)
