@@ -800,3 +800,569 @@ def solid_torus(R=1.0, r=0.4, n_major=16, n_cross=4):
     V = np.stack([a * np.cos(u), a * np.sin(u), b], axis=1)
     T = _kuhn_tets((n_major, n_cross, n_cross), (True, False, False))
     return np.ascontiguousarray(V, dtype=np.float64), _orient_tets(V, T, "solid_torus")
+
+
+# --------------------------------------------------------------------------- open surfaces
+
+
+def _components(n: int, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Component label (0, 1, ...) of each of ``n`` nodes of the graph with edges ``(a, b)``.
+
+    Minimum-label propagation with pointer jumping: every label is the index of a node of the
+    same component and never increases, so the loop ends; at its end the two ends of every edge
+    carry the same label.
+    """
+    lab = np.arange(n)
+    a, b = np.asarray(a, dtype=np.int64), np.asarray(b, dtype=np.int64)
+    while True:
+        m = np.minimum(lab[a], lab[b])
+        new = lab.copy()
+        for t in (a, b, lab[a], lab[b]):
+            np.minimum.at(new, t, m)
+        while True:  # pointer jumping: new[i] <= i, so this ends
+            jumped = new[new]
+            if np.array_equal(jumped, new):
+                break
+            new = jumped
+        if np.array_equal(new, lab):
+            break
+        lab = new
+    return np.unique(lab, return_inverse=True)[1].astype(np.int64)
+
+
+def _edge_face_counts(F: np.ndarray):
+    """Sorted undirected edges of ``F`` and the number of triangles at each."""
+    e = np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    return np.unique(e, axis=0, return_counts=True)
+
+
+def _vertex_fans(F: np.ndarray, n: int):
+    """The fans around the vertices of a triangle array (at most 2 triangles per edge).
+
+    Returns the fan label of each corner ``3 f + k`` (corners of one vertex that are linked
+    through shared edges at that vertex have the same label) and the number of fans at each of
+    the ``n`` vertices (0 for an unreferenced vertex, 1 for a manifold vertex, more for a
+    bow-tie).
+    """
+    v = F.ravel()
+    corner = np.arange(3 * len(F))
+    nxt, prv = F[:, [1, 2, 0]].ravel(), F[:, [2, 0, 1]].ravel()
+    keys = np.concatenate([v * n + nxt, v * n + prv])  # (vertex, other end of an edge at it)
+    owner = np.concatenate([corner, corner])
+    order = np.argsort(keys, kind="stable")
+    keys, owner = keys[order], owner[order]
+    same = keys[1:] == keys[:-1]
+    lab = _components(len(corner), owner[:-1][same], owner[1:][same])
+    pairs = np.unique(v * (3 * len(F)) + lab)
+    return lab, np.bincount(pairs // (3 * len(F)), minlength=n)
+
+
+def _boundary_loops(F: np.ndarray, n: int):
+    """Boundary edges of ``F``, a loop label per edge and the boundary degree per vertex."""
+    E, counts = _edge_face_counts(F)
+    B = E[counts == 1]
+    deg = np.bincount(B.ravel(), minlength=n)
+    if len(B) == 0:
+        return B, np.zeros(0, dtype=np.int64), deg
+    vlab = _components(n, B[:, 0], B[:, 1])
+    return B, np.unique(vlab[B[:, 0]], return_inverse=True)[1].astype(np.int64), deg
+
+
+def _face_components(F: np.ndarray) -> int:
+    """Number of pieces of ``F`` connected through shared edges."""
+    e = np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1)
+    keys = e[:, 0] * (int(F.max()) + 1) + e[:, 1]
+    face = np.repeat(np.arange(len(F)), 3)
+    order = np.argsort(keys, kind="stable")
+    keys, face = keys[order], face[order]
+    same = keys[1:] == keys[:-1]
+    return int(_components(len(F), face[:-1][same], face[1:][same]).max()) + 1
+
+
+def _cut_holes(V: np.ndarray, F: np.ndarray, centres, radius: float):
+    r"""Cut one hole around each centre out of a manifold triangle mesh.
+
+    Every triangle whose centroid lies within ``radius`` of a centre is removed. Vertices that
+    are then pinch points (bow-ties: their triangles form several fans) are repaired by also
+    removing every fan but the largest (most triangles; the first in triangle order on a tie)
+    at them, repeatedly. Unreferenced vertices are dropped and the rest renumbered in order
+    (:func:`_compact`); the remaining triangles keep their order and orientation.
+
+    The result is checked: every centre removed at least one triangle and no triangle is near
+    two centres, the surface has as many pieces as before, every boundary vertex lies on
+    exactly 2 boundary edges (simple loops), there are ``len(centres)`` more boundary loops,
+    each of the new loops is nearest to a different centre, and the Euler characteristic has
+    dropped by ``len(centres)`` (so each removed region was a disc).
+
+    Raises
+    ------
+    ValueError
+        If a check fails (hole too small for the mesh, holes overlapping or cutting the surface
+        apart); the message says which.
+    """
+    C = np.asarray(centres, dtype=np.float64).reshape(-1, 3)
+    k = len(C)
+    cen = V[F].mean(axis=1)
+    near = np.linalg.norm(cen[:, None, :] - C[None, :, :], axis=2) < radius  # (m, k)
+    hits = near.sum(axis=0)
+    if np.any(hits == 0):
+        raise ValueError(f"hole {int(np.argmin(hits))} removes no triangle: the hole radius "
+                         f"{radius:g} is below the mesh spacing; use a larger radius or a finer "
+                         f"mesh")
+    if np.any(near.sum(axis=1) > 1):
+        raise ValueError(f"holes overlap: a triangle lies within {radius:g} of two centres; use "
+                         f"a smaller hole radius or fewer holes")
+    n = len(V)
+    _, b_before, _ = _boundary_loops(F, n)
+    loops_before = int(b_before.max()) + 1 if len(b_before) else 0
+    chi_before = n - len(_edge_face_counts(F)[0]) + len(F)
+    pieces = _face_components(F)
+
+    G = F[~near.any(axis=1)]
+    while len(G):
+        lab, nfans = _vertex_fans(G, n)
+        bad = np.nonzero(nfans > 1)[0]
+        if not bad.size:
+            break
+        v = G.ravel()
+        at_bad = np.isin(v, bad)
+        # size of each fan (corners per label); keep the largest at each bad vertex
+        size = np.bincount(lab, minlength=len(v))
+        cand = np.nonzero(at_bad)[0]
+        score = size[lab[cand]] * len(v) - lab[cand]  # larger fan, then lower label
+        order = np.lexsort((-score, v[cand]))
+        cand_sorted = cand[order]
+        first = np.ones(len(cand_sorted), dtype=bool)
+        first[1:] = v[cand_sorted[1:]] != v[cand_sorted[:-1]]
+        keep_lab = np.full(n, -1)
+        keep_lab[v[cand_sorted[first]]] = lab[cand_sorted[first]]
+        drop_corner = at_bad & (lab != keep_lab[v])
+        G = G[~drop_corner.reshape(-1, 3).any(axis=1)]
+    if len(G) == 0:
+        raise ValueError("the holes remove the whole surface; use a smaller hole radius")
+
+    if _face_components(G) != pieces:
+        raise ValueError("the holes cut the surface into pieces; use a smaller hole radius or "
+                         "fewer holes")
+    B, loop, deg = _boundary_loops(G, n)
+    if np.any((deg != 0) & (deg != 2)):
+        raise ValueError("a boundary loop is not simple (a vertex on more than 2 boundary "
+                         "edges); use a different hole radius")
+    nloops = int(loop.max()) + 1 if len(loop) else 0
+    chi = len(np.unique(G)) - len(_edge_face_counts(G)[0]) + len(G)
+    if nloops != loops_before + k or chi != chi_before - k:
+        raise ValueError(f"the holes do not cut {k} disc(s): {nloops - loops_before} new "
+                         f"boundary loop(s), Euler characteristic {chi_before} -> {chi}; use a "
+                         f"smaller hole radius or fewer holes")
+    # each new loop belongs to a different centre (the loops that existed before are far)
+    d = np.linalg.norm(V[B[:, 0]][:, None, :] - C[None, :, :], axis=2)  # (edges, k)
+    dmin = np.full((nloops, k), np.inf)
+    np.minimum.at(dmin, loop, d)
+    new_loops = np.argsort(dmin.min(axis=1))[:k]
+    owner = np.argmin(dmin[new_loops], axis=1)
+    if len(np.unique(owner)) != k:
+        raise ValueError("two boundary loops surround the same hole; use a different hole "
+                         "radius")
+    return _compact(V, G)
+
+
+def _staggered_band(n_around: int, n_across: int) -> np.ndarray:
+    """Triangles of a band periodic in ``i`` (``n_around`` cells) with ``n_across`` cell rows.
+
+    Vertex ``(i, j)``, ``j = 0..n_across``, has index ``j * n_around + i % n_around``; odd rows
+    are meant to sit half a cell further in ``i``. Each cell gives the two triangles of that
+    shifted lattice, oriented like the ``(i, j)`` parameter plane.
+    """
+    I, J = np.meshgrid(np.arange(n_around), np.arange(n_across), indexing="ij")
+    i, j = I.ravel(), J.ravel()
+
+    def vid(i, j):
+        return j * n_around + i % n_around
+
+    a, b, c, d = vid(i, j), vid(i + 1, j), vid(i, j + 1), vid(i + 1, j + 1)
+    even = (j % 2 == 0)[:, None]
+    t1 = np.where(even, np.stack([a, b, c], 1), np.stack([a, d, c], 1))
+    t2 = np.where(even, np.stack([b, d, c], 1), np.stack([a, b, d], 1))
+    return np.concatenate([t1, t2]).astype(np.int64)
+
+
+def _alternating_band(n_around: int, n_across: int) -> np.ndarray:
+    """Like :func:`_staggered_band` on the unshifted lattice, diagonals in a checkerboard."""
+    I, J = np.meshgrid(np.arange(n_around), np.arange(n_across), indexing="ij")
+    i, j = I.ravel(), J.ravel()
+
+    def vid(i, j):
+        return j * n_around + i % n_around
+
+    a, b, c, d = vid(i, j), vid(i + 1, j), vid(i, j + 1), vid(i + 1, j + 1)
+    even = ((i + j) % 2 == 0)[:, None]
+    t1 = np.where(even, np.stack([a, b, d], 1), np.stack([a, b, c], 1))
+    t2 = np.where(even, np.stack([a, d, c], 1), np.stack([b, d, c], 1))
+    return np.concatenate([t1, t2]).astype(np.int64)
+
+
+def disk(n_rings=8, n_sectors=None, radius=1.0):
+    r"""Planar disc :math:`x^2 + y^2 \le \mathrm{radius}^2` in the plane ``z = 0``.
+
+    Genus ``g = 0`` with ``b = 1`` boundary loop: Betti numbers ``[1, 0, 0]``
+    (:math:`b_1 = 2g + b - 1 = 0`), Euler characteristic 1.
+
+    A centre vertex and ``n_rings`` concentric rings: ring ``k`` (``k = 1..n_rings``) has
+    radius :math:`\mathrm{radius}\,k/n_{rings}` and ``n_sectors * k`` equally spaced vertices,
+    the first at angle 0, so the tangential spacing stays close to the radial spacing. The
+    band between rings ``k - 1`` and ``k`` is split into ``n_sectors`` sectors of ``k``
+    triangles with a base on ring ``k`` and ``k - 1`` with a base on ring ``k - 1``. With the
+    default 6 sectors this is the hexagonal pattern of near-equilateral triangles, bent onto
+    circles; no angle is below about 40 degrees.
+
+    Parameters
+    ----------
+    n_rings : int, default 8
+        Number of rings (>= 1); the radial spacing is ``radius / n_rings``.
+    n_sectors : int, optional
+        Number of triangles around the centre (>= 3); default 6.
+    radius : float, default 1.0
+        Radius of the disc (> 0).
+
+    Returns
+    -------
+    V : ndarray of float64, shape (1 + n_sectors * n_rings * (n_rings + 1) / 2, 3)
+        Vertices, the centre first and then ring by ring; the ``n_sectors * n_rings`` vertices
+        of the last ring lie on the circle of radius ``radius``.
+    F : ndarray of int64, shape (n_sectors * n_rings**2, 3)
+        Triangles, oriented with normal +z (counter-clockwise seen from above).
+
+    Raises
+    ------
+    ValueError
+        If ``n_rings < 1``, ``n_sectors < 3`` or ``radius`` is not a finite number > 0.
+
+    Examples
+    --------
+    >>> V, F = disk(2)
+    >>> V.shape, F.shape
+    ((19, 3), (24, 3))
+    """
+    n_rings = _int_arg("n_rings", n_rings, 1)
+    s = 6 if n_sectors is None else _int_arg("n_sectors", n_sectors, 3)
+    radius = _pos_arg("radius", radius)
+    k = np.repeat(np.arange(1, n_rings + 1), s * np.arange(1, n_rings + 1))
+    start = 1 + s * (k - 1) * k // 2  # index of the first vertex of ring k
+    t = np.arange(len(k)) + 1 - start
+    ang = 2.0 * np.pi * t / (s * k)
+    rad = radius * k / n_rings
+    V = np.zeros((len(k) + 1, 3))
+    V[1:, 0], V[1:, 1] = rad * np.cos(ang), rad * np.sin(ang)
+
+    def ring(kk, tt):  # vertex t of ring kk (periodic in t); ring 0 is the centre
+        return np.where(kk == 0, 0, 1 + s * (kk - 1) * kk // 2 + tt % np.maximum(s * kk, 1))
+
+    # triangles with a base on ring k: outer t, t+1 and inner t - sector (angles match)
+    kk = k
+    sec = t // kk
+    up = np.stack([ring(kk, t), ring(kk, t + 1), ring(kk - 1, t - sec)], axis=1)
+    # triangles with a base on ring k - 1 (k >= 2): inner u, u+1 with outer u + sector + 1
+    ki = np.repeat(np.arange(2, n_rings + 1), s * np.arange(1, n_rings))
+    u = np.arange(len(ki)) - s * (ki - 2) * (ki - 1) // 2
+    secu = u // (ki - 1)
+    down = np.stack([ring(ki - 1, u), ring(ki, u + secu + 1), ring(ki - 1, u + 1)], axis=1)
+    F = np.concatenate([up, down]).astype(np.int64)
+    return np.ascontiguousarray(V, dtype=np.float64), F
+
+
+def annulus(r_in=1.0, r_out=2.0, n_radial=8, n_angular=None, staggered=True):
+    r"""Planar annulus :math:`r_{in} \le \sqrt{x^2 + y^2} \le r_{out}` in the plane ``z = 0``.
+
+    Genus ``g = 0`` with ``b = 2`` boundary loops (the two circles): Betti numbers
+    ``[1, 1, 0]`` (:math:`b_1 = 2g + b - 1 = 1`), Euler characteristic 0.
+
+    A polar grid: ring ``j = 0..n_radial`` has radius
+    :math:`r_j = r_{in} + (r_{out} - r_{in})\,j/n_{radial}` (the first and last exactly
+    ``r_in`` and ``r_out``) and ``n_angular`` vertices at angles
+    :math:`2\pi(i + \tfrac12 [j\ \mathrm{odd}])/n_{angular}` when ``staggered`` (odd rings
+    shifted by half a cell, triangles of that shifted lattice), else :math:`2\pi i/n_{angular}`
+    with the quads split along alternating diagonals. The default ``n_angular`` makes the
+    cells square at the middle radius, so that doubling ``n_radial`` halves the mesh size
+    ``h`` (for convergence studies). Staggered with the default ``n_angular`` (and
+    ``h`` small against ``r_in``) every triangle is acute, so the mesh is Delaunay and the
+    circumcentric Hodge star is positive; the unshifted grid has nearly right angles.
+
+    Parameters
+    ----------
+    r_in, r_out : float, default 1.0 and 2.0
+        Inner and outer radius, ``0 < r_in < r_out``.
+    n_radial : int, default 8
+        Cells across the annulus (>= 1).
+    n_angular : int, optional
+        Cells around (>= 3); default
+        :math:`\max(3, \mathrm{round}(\pi (r_{in} + r_{out})\, n_{radial} / (r_{out} - r_{in})))`.
+    staggered : bool, default True
+        Shift odd rings by half a cell (a near-equilateral, acute lattice).
+
+    Returns
+    -------
+    V : ndarray of float64, shape ((n_radial + 1) * n_angular, 3)
+        Vertices ring by ring, from the inner circle out.
+    F : ndarray of int64, shape (2 * n_radial * n_angular, 3)
+        Triangles, oriented with normal +z.
+
+    Raises
+    ------
+    ValueError
+        If a radius is not a finite number > 0, ``r_out <= r_in``, ``n_radial < 1``,
+        ``n_angular < 3``, or, when ``staggered``, ``n_angular`` so small that a triangle with
+        its base on a ring would have its third corner less than half a ring spacing inside
+        that base (:math:`r_{out}(1 - \cos(\pi/n_{angular})) > (r_{out} - r_{in})/(2 n_{radial})`).
+
+    Examples
+    --------
+    >>> V, F = annulus()
+    >>> V.shape, F.shape
+    ((675, 3), (1200, 3))
+    >>> annulus(n_radial=16)[0].shape
+    (2567, 3)
+    """
+    r_in, r_out = _pos_arg("r_in", r_in), _pos_arg("r_out", r_out)
+    if r_out <= r_in:
+        raise ValueError(f"need r_in < r_out, got r_in={r_in}, r_out={r_out}")
+    n_radial = _int_arg("n_radial", n_radial, 1)
+    if n_angular is None:
+        n_angular = max(3, int(round(np.pi * (r_in + r_out) * n_radial / (r_out - r_in))))
+    n_angular = _int_arg("n_angular", n_angular, 3, _PERIODIC)
+    dr = (r_out - r_in) / n_radial
+    if staggered and r_out * (1.0 - np.cos(np.pi / n_angular)) > 0.5 * dr:
+        raise ValueError(f"the staggered annulus is too coarse around for its ring spacing: "
+                         f"with n_angular={n_angular} the outer triangles would be flat or "
+                         f"inverted (need r_out (1 - cos(pi / n_angular)) <= (r_out - r_in) / "
+                         f"(2 n_radial)); use a larger n_angular or staggered=False")
+    J, I = np.meshgrid(np.arange(n_radial + 1), np.arange(n_angular), indexing="ij")
+    shift = 0.5 * (J % 2) if staggered else 0.0
+    ang = 2.0 * np.pi * (I + shift) / n_angular
+    rad = r_in + (r_out - r_in) * J / n_radial
+    rad[-1] = r_out  # exactly, whatever the rounding of the line above
+    V = np.zeros((n_angular * (n_radial + 1), 3))
+    V[:, 0], V[:, 1] = (rad * np.cos(ang)).ravel(), (rad * np.sin(ang)).ravel()
+    F = (_staggered_band if staggered else _alternating_band)(n_angular, n_radial)
+    # the angle grows with i and the radius with j: the (i, j) plane maps to -z, so flip
+    return np.ascontiguousarray(V, dtype=np.float64), F[:, [0, 2, 1]].copy()
+
+
+def cylinder(radius=1.0, height=2.0, n_angular=24, n_height=8):
+    r"""Open tube :math:`x^2 + y^2 = \mathrm{radius}^2`, :math:`0 \le z \le \mathrm{height}`.
+
+    Genus ``g = 0`` with ``b = 2`` boundary loops (the end circles): Betti numbers
+    ``[1, 1, 0]`` (:math:`b_1 = 2g + b - 1 = 1`), Euler characteristic 0.
+
+    Ring ``j = 0..n_height`` at height :math:`\mathrm{height}\,j/n_{height}` has ``n_angular``
+    vertices at angles :math:`2\pi(i + \tfrac12 [j\ \mathrm{odd}])/n_{angular}`, and the
+    triangles follow this staggered lattice (as ``torus(staggered=True)``): all are acute
+    when the ring spacing exceeds half the chord between neighbours on a ring (true for the
+    defaults).
+
+    Parameters
+    ----------
+    radius : float, default 1.0
+        Tube radius (> 0).
+    height : float, default 2.0
+        Tube length (> 0).
+    n_angular : int, default 24
+        Cells around (>= 3).
+    n_height : int, default 8
+        Cells along the axis (>= 1).
+
+    Returns
+    -------
+    V : ndarray of float64, shape ((n_height + 1) * n_angular, 3)
+        Vertices ring by ring from ``z = 0`` up, all at distance ``radius`` from the z axis.
+    F : ndarray of int64, shape (2 * n_height * n_angular, 3)
+        Triangles, oriented with normals pointing away from the axis.
+
+    Raises
+    ------
+    ValueError
+        If ``radius`` or ``height`` is not a finite number > 0, ``n_angular < 3`` or
+        ``n_height < 1``.
+
+    Examples
+    --------
+    >>> V, F = cylinder()
+    >>> V.shape, F.shape
+    ((216, 3), (384, 3))
+    """
+    radius, height = _pos_arg("radius", radius), _pos_arg("height", height)
+    n_angular = _int_arg("n_angular", n_angular, 3, _PERIODIC)
+    n_height = _int_arg("n_height", n_height, 1)
+    J, I = np.meshgrid(np.arange(n_height + 1), np.arange(n_angular), indexing="ij")
+    ang = 2.0 * np.pi * (I + 0.5 * (J % 2)) / n_angular
+    V = np.stack([radius * np.cos(ang), radius * np.sin(ang), height * J / n_height],
+                 axis=-1).reshape(-1, 3)
+    # d/dangle x d/dz points away from the axis: the (i, j) orientation is outward
+    return np.ascontiguousarray(V, dtype=np.float64), _staggered_band(n_angular, n_height)
+
+
+def _hole_radius(hole_radius, default: float) -> float:
+    return default if hole_radius is None else _pos_arg("hole_radius", hole_radius)
+
+
+def pair_of_pants(subdivisions=3, radius=1.0, hole_radius=None):
+    r"""Pair of pants: an icosphere with 3 round holes around its equator.
+
+    Genus ``g = 0`` with ``b = 3`` boundary loops: Betti numbers ``[1, 2, 0]``
+    (:math:`b_1 = 2g + b - 1 = 2`), Euler characteristic -1.
+
+    ``icosphere(subdivisions, radius)`` with the triangles whose centroids lie within
+    ``hole_radius`` of one of the points :math:`\mathrm{radius}(\cos\frac{2\pi k}3,
+    \sin\frac{2\pi k}3, 0)`, ``k = 0, 1, 2``, removed (and the mesh repaired and checked as
+    described in :func:`_cut_holes`).
+
+    Parameters
+    ----------
+    subdivisions : int, default 3
+        Subdivisions of the icosphere (>= 1).
+    radius : float, default 1.0
+        Sphere radius (> 0).
+    hole_radius : float, optional
+        Distance from a hole centre within which triangles are removed (> 0); default
+        ``0.5 * radius``. It must exceed the mesh spacing and stay below about
+        ``0.8 * radius`` (the centres are ``sqrt(3) * radius`` apart).
+
+    Returns
+    -------
+    V : ndarray of float64, shape (n, 3)
+        Vertices on the sphere of radius ``radius``.
+    F : ndarray of int64, shape (m, 3)
+        Triangles, oriented with outward normals.
+
+    Raises
+    ------
+    ValueError
+        For bad arguments, or a hole radius too small for the mesh or so large that the holes
+        merge.
+
+    Examples
+    --------
+    >>> V, F = pair_of_pants()
+    >>> E = np.unique(np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
+    >>> len(V) - len(E) + len(F)
+    -1
+    """
+    subdivisions = _int_arg("subdivisions", subdivisions, 1)
+    radius = _pos_arg("radius", radius)
+    rho = _hole_radius(hole_radius, 0.5 * radius)
+    V, F = icosphere(subdivisions, radius)
+    a = 2.0 * np.pi * np.arange(3) / 3
+    C = radius * np.stack([np.cos(a), np.sin(a), np.zeros(3)], axis=1)
+    return _cut_holes(V, F, C, rho)
+
+
+def holed_torus(holes=1, hole_radius=None, **torus_kwargs):
+    r"""Torus with ``holes`` round holes cut along its outer equator.
+
+    Genus ``g = 1`` with ``b = holes`` boundary loops: Betti numbers ``[1, 1 + holes, 0]``
+    (:math:`b_1 = 2g + b - 1`), Euler characteristic ``-holes``.
+
+    ``torus(**torus_kwargs)`` with the triangles whose centroids lie within ``hole_radius``
+    of one of the points :math:`((R + r)\cos u_k, (R + r)\sin u_k, 0)`,
+    :math:`u_k = 2\pi (k + \tfrac12)/\mathrm{holes}`, removed (and the mesh repaired and
+    checked as described in :func:`_cut_holes`).
+
+    Parameters
+    ----------
+    holes : int, default 1
+        Number of holes (>= 1).
+    hole_radius : float, optional
+        Distance from a hole centre within which triangles are removed (> 0); default ``r``
+        (the hole spans a third of the tube's girth). It must exceed the mesh spacing, stay
+        below ``2 r`` (else it cuts the tube) and below about half the distance
+        :math:`2(R + r)\sin(\pi/\mathrm{holes})` between neighbouring centres.
+    **torus_kwargs
+        Passed to :func:`torus` (``R``, ``r``, ``n_major``, ``n_minor``, ``staggered``).
+
+    Returns
+    -------
+    V : ndarray of float64, shape (n, 3)
+    F : ndarray of int64, shape (m, 3)
+        Triangles, oriented with outward normals.
+
+    Raises
+    ------
+    ValueError
+        For bad arguments (as :func:`torus`), or a hole radius too small for the mesh or so
+        large that holes merge or cut the tube.
+
+    Examples
+    --------
+    >>> V, F = holed_torus(2)
+    >>> E = np.unique(np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
+    >>> len(V) - len(E) + len(F)
+    -2
+    """
+    holes = _int_arg("holes", holes, 1)
+    V, F = torus(**torus_kwargs)
+    R = float(torus_kwargs.get("R", 1.0))
+    r = float(torus_kwargs.get("r", 0.4))
+    rho = _hole_radius(hole_radius, r)
+    u = 2.0 * np.pi * (np.arange(holes) + 0.5) / holes
+    C = (R + r) * np.stack([np.cos(u), np.sin(u), np.zeros(holes)], axis=1)
+    return _cut_holes(V, F, C, rho)
+
+
+def holed_genus_surface(g=2, holes=3, resolution=2, smooth=10, hole_radius=None):
+    r"""Closed genus-``g`` surface (:func:`genus_surface`) with ``holes`` round holes cut.
+
+    Genus ``g`` with ``b = holes`` boundary loops: Betti numbers ``[1, 2g + holes - 1, 0]``
+    (:math:`b_1 = 2g + b - 1`), Euler characteristic ``2 - 2g - holes``.
+
+    The hole centres are the top-face centres :math:`(2c + \tfrac12, y, 1)` of the corner
+    voxels of the solid columns ``x = 2c`` (``c = 0..g``), on the front bar (``y = 1/2``) and
+    the back bar (``y = 5/2``) of the unsmoothed slab, so any two are at least 2 apart:
+    ``ceil(holes / 2)`` columns evenly spread from ``c = 0`` on the front bar and
+    ``floor(holes / 2)`` evenly spread from ``c = g`` on the back bar. Triangles whose
+    centroids lie within ``hole_radius`` of a centre are removed, and the mesh is repaired and
+    checked as described in :func:`_cut_holes`.
+
+    Parameters
+    ----------
+    g : int, default 2
+        Genus (>= 0).
+    holes : int, default 3
+        Number of holes, ``1 <= holes <= 2 (g + 1)``.
+    resolution, smooth : int, default 2 and 10
+        Passed to :func:`genus_surface`.
+    hole_radius : float, optional
+        Distance from a hole centre within which triangles are removed (> 0); default 0.6.
+        It must exceed the mesh spacing (about ``0.5 / resolution``); up to 0.7 the holes
+        stay discs on every resolution (the centres are 2 apart).
+
+    Returns
+    -------
+    V : ndarray of float64, shape (n, 3)
+    F : ndarray of int64, shape (m, 3)
+        Triangles, oriented with outward normals.
+
+    Raises
+    ------
+    ValueError
+        For bad arguments (as :func:`genus_surface`), ``holes > 2 (g + 1)``, or a hole radius
+        too small for the mesh or so large that holes merge.
+
+    Examples
+    --------
+    >>> V, F = holed_genus_surface(2, 3)
+    >>> E = np.unique(np.sort(F[:, [0, 1, 1, 2, 2, 0]].reshape(-1, 2), axis=1), axis=0)
+    >>> len(V) - len(E) + len(F)
+    -5
+    """
+    g = _int_arg("g", g, 0)
+    holes = _int_arg("holes", holes, 1)
+    if holes > 2 * (g + 1):
+        raise ValueError(f"holes must be <= 2 (g + 1) = {2 * (g + 1)} (two per solid column "
+                         f"of the slab), got {holes}")
+    rho = _hole_radius(hole_radius, 0.6)
+    V, F = genus_surface(g, resolution=resolution, smooth=smooth)
+    n_front, n_back = (holes + 1) // 2, holes // 2
+    cols = np.concatenate([np.round(np.linspace(0, g, n_front)),
+                           np.round(np.linspace(g, 0, n_back))])
+    y = np.concatenate([np.full(n_front, 0.5), np.full(n_back, 2.5)])
+    C = np.stack([2.0 * cols + 0.5, y, np.ones(holes)], axis=1)
+    return _cut_holes(V, F, C, rho)

@@ -254,7 +254,9 @@ class OperatorRange(Range):
 
     @property
     def nbytes(self) -> int | None:
-        return getattr(self.solver, "nbytes", None)
+        """Memory of the factor when it is free to know (``None`` for CHOLMOD until asked:
+        ``range.solver.nbytes`` extracts it)."""
+        return getattr(self.solver, "nbytes_if_cheap", None)
 
     def project(self, x):
         b = self.adjoint @ x

@@ -375,6 +375,9 @@ class BaseFactor(abc.ABC):
 
     backend: str = ""
     kind: str = ""
+    #: Whether :meth:`_factor_nbytes` costs nothing (SuperLU counts its entries; CHOLMOD has
+    #: to extract L, about 2.6 s at 1e6 unknowns), so that reports may ask for it.
+    cheap_nbytes: ClassVar[bool] = True
 
     def __init__(self, A) -> None:
         A = _check_square(A)
@@ -403,6 +406,14 @@ class BaseFactor(abc.ABC):
         if self._nbytes is None:
             self._nbytes = int(self._factor_nbytes())
         return self._nbytes
+
+    @property
+    def nbytes_if_cheap(self) -> int | None:
+        """:attr:`nbytes` when it is known or free to count, else None (what reports show
+        without slowing a decomposition down)."""
+        if self._nbytes is None and not self.cheap_nbytes:
+            return None
+        return self.nbytes
 
     def solve(self, B) -> np.ndarray:
         """Solve ``A X = B`` for a vector ``(n,)`` or a block ``(n, c)`` of right-hand sides.
@@ -447,6 +458,8 @@ class CholmodFactor(BaseFactor):
             self._factor = analyze(A, ordering_method="amd").cholesky(A)
         except CholmodNotPositiveDefiniteError as exc:
             raise SolverError(f"matrix is not positive definite: {exc}") from exc
+
+    cheap_nbytes = False
 
     def _solve(self, B: np.ndarray) -> np.ndarray:
         return self._factor(B)
@@ -644,13 +657,15 @@ class SingularSPDSolver:
     r"""Solve :math:`A x = b` for PSD ``A`` with kernel = span of block indicator vectors.
 
     ``labels[i]`` is the block of unknown ``i`` (e.g. the connected component of a vertex);
-    the kernel of ``A`` must be exactly the piecewise-constant vectors. The right-hand side is
-    projected onto the range (zero sum per block; the removed part is reported as
-    :attr:`last_incompatibility`, relative to ``|b|``), one unknown per block is pinned, the
-    reduced SPD matrix :math:`A[\bar p, \bar p]` (``p`` the pinned unknowns) is factored once
-    with :func:`spd_factor`, and each solution is returned with zero mean per block: the
-    minimum-norm solution of the singular system. ``backend`` and ``nbytes`` are those of
-    that factor.
+    the kernel of ``A`` must be exactly the piecewise-constant vectors on the blocks with a
+    non-negative label; unknowns labelled ``-1`` belong to blocks on which ``A`` is definite
+    (e.g. a component with Dirichlet values on its boundary), nothing is pinned or projected
+    there. The right-hand side is projected onto the range (zero sum per kernel block; the
+    removed part is reported as :attr:`last_incompatibility`, relative to ``|b|``), one
+    unknown per kernel block is pinned, the reduced SPD matrix :math:`A[\bar p, \bar p]`
+    (``p`` the pinned unknowns) is factored once with :func:`spd_factor`, and each solution is
+    returned with zero mean per kernel block: the minimum-norm solution of the singular
+    system. ``backend`` and ``nbytes`` are those of that factor.
     """
 
     def __init__(self, A, labels, backend: str | None = None) -> None:
@@ -658,11 +673,14 @@ class SingularSPDSolver:
         labels = np.asarray(labels)
         if labels.shape != (A.shape[0],):
             raise ValueError(f"labels must have shape ({A.shape[0]},), got {labels.shape}")
-        _, self._labels = np.unique(labels, return_inverse=True)
-        self.n_blocks = int(self._labels.max()) + 1 if len(labels) else 0
         n = A.shape[0]
+        in_kernel = labels >= 0
+        self._rows = np.nonzero(in_kernel)[0]                  # unknowns of kernel blocks
+        _, lab = np.unique(labels[in_kernel], return_inverse=True)
+        self._labels = lab.reshape(-1)
+        self.n_blocks = int(self._labels.max()) + 1 if len(self._labels) else 0
         pins = np.full(self.n_blocks, n, dtype=np.int64)
-        np.minimum.at(pins, self._labels, np.arange(n))
+        np.minimum.at(pins, self._labels, self._rows)
         self.pins = pins
         keep = np.ones(n, dtype=bool)
         keep[pins] = False
@@ -678,21 +696,33 @@ class SingularSPDSolver:
         """Memory of the factor of the reduced matrix in bytes (best estimate)."""
         return self._factor.nbytes
 
-    def _block_mean(self, X: np.ndarray) -> np.ndarray:
-        if X.ndim == 1:
-            return np.bincount(self._labels, weights=X, minlength=self.n_blocks) / self._sizes
-        return np.stack([self._block_mean(X[:, j]) for j in range(X.shape[1])], axis=1)
+    @property
+    def nbytes_if_cheap(self) -> int | None:
+        """:attr:`nbytes` when free to know (see :attr:`BaseFactor.nbytes_if_cheap`)."""
+        return getattr(self._factor, "nbytes_if_cheap", None)
+
+    def _centre(self, X: np.ndarray) -> np.ndarray:
+        """``X`` minus its mean on each kernel block (other unknowns unchanged)."""
+        out = X.copy()
+        if not self.n_blocks:
+            return out
+        Xk = X[self._rows].reshape(len(self._rows), -1)
+        sums = np.stack([np.bincount(self._labels, weights=Xk[:, j], minlength=self.n_blocks)
+                         for j in range(Xk.shape[1])], axis=1)
+        mean = sums / self._sizes[:, None]
+        out[self._rows] = (Xk - mean[self._labels]).reshape(X[self._rows].shape)
+        return out
 
     def solve(self, b) -> np.ndarray:
-        """Minimum-norm solution (zero mean per block) for ``(n,)`` or ``(n, c)`` ``b``."""
+        """Minimum-norm solution (zero mean per kernel block) for ``(n,)`` or ``(n, c)``
+        ``b``."""
         b = _check_rhs(b, self.shape[0])
-        mean = self._block_mean(b)
-        bc = b - mean[self._labels]
+        bc = self._centre(b)
         nb = float(np.linalg.norm(b))
         self.last_incompatibility = float(np.linalg.norm(b - bc)) / nb if nb > 0 else 0.0
         x = np.zeros_like(bc)
         x[self._keep] = self._factor.solve(bc[self._keep])
-        return x - self._block_mean(x)[self._labels]
+        return self._centre(x)
 
 
 class PSDSolver:
@@ -731,6 +761,11 @@ class PSDSolver:
     def nbytes(self) -> int:
         """Memory of the factor of ``A + delta I`` in bytes (best estimate)."""
         return self._factor.nbytes
+
+    @property
+    def nbytes_if_cheap(self) -> int | None:
+        """:attr:`nbytes` when free to know (see :attr:`BaseFactor.nbytes_if_cheap`)."""
+        return getattr(self._factor, "nbytes_if_cheap", None)
 
     def solve(self, b, scale=None) -> np.ndarray:
         """Solve for ``(n,)`` or ``(n, c)`` ``b``. The residual is measured relative to

@@ -44,6 +44,15 @@ def _topology_report(V, S) -> dict:
     summary = sc.summary()
     report = {k: summary[k] for k in TOPOLOGY_KEYS}
     report["betti_z3"] = sc.betti_numbers(3)
+    report["loops"] = []
+    if sc.dim == 2 and summary["manifold"] and summary["boundary_loops"]:
+        from dec.boundary import surface_boundary
+
+        try:
+            loops = surface_boundary(sc, V).loops
+        except Exception:          # non-orientable: the loops are still listed below
+            loops = ()
+        report["loops"] = [dict(lp) for lp in loops]
     return report
 
 
@@ -79,7 +88,11 @@ def cmd_topology(args) -> int:
         _print_json(report)
     else:
         written = report.pop("written", [])
+        loops = report.pop("loops", [])
         _print_table(f"topology of {args.mesh}", report)
+        for i, lp in enumerate(loops):
+            print(f"  loop {i}: component {lp['component']}, {lp['edges']} edges, length "
+                  f"{lp['length']:.6g}")
         for path in written:
             print(f"  wrote {path}")
     return 0
@@ -173,7 +186,8 @@ def _print_json(obj) -> None:
 def _certificate_rows(report) -> dict:
     """The certificate of a :class:`dec.projection.HodgeReport`, one row per check."""
     cert = report.certificate
-    rows = {"harmonic dim: expected 2g / found":
+    what = "b1" if report.details.get("boundary_loops") else "2g"
+    rows = {f"harmonic dim: expected {what} / found":
             f"{cert.expected_dim} / {report.harmonic_dim}  {cert.status}"}
     for c in cert.checks:
         shown = "-" if c.value is None else c.value
@@ -196,12 +210,20 @@ def _print_result(title: str, report, mesh_rows: dict, check_rows: dict) -> bool
 
 def _print_decomposition(title: str, res) -> bool:
     d = res.report.details
-    return _print_result(title, res.report, {
+    rows = {
         "V / E / F": f"{d['vertices']} / {d['edges']} / {d['faces']}",
         "components": d["components"],
         "Betti numbers (gudhi, Z/2)": d["betti"],
         "genus (per component)": f"{d['genus']} {d['component_genera']}",
-    }, {"harmonic residual (off span)": f"{d['harmonic_residual']:.2e}"})
+    }
+    checks = {"harmonic residual (off span)": f"{d['harmonic_residual']:.2e}"}
+    if d["boundary_loops"]:
+        rows["boundary loops (per component)"] = (f"{d['boundary_loops']} "
+                                                  f"{d['component_boundary_loops']}")
+        rows["b1 / relative b1 (gudhi)"] = f"{d['b1']} / {d['relative_b1']}"
+        rows["boundary condition"] = d["boundary"]
+        checks["boundary residual (harmonic part)"] = f"{d['boundary_residual']:.2e}"
+    return _print_result(title, res.report, rows, checks)
 
 
 def _write_parts(out_dir, V, F, res, v) -> list[str]:
@@ -237,7 +259,7 @@ def cmd_decompose(args) -> int:
     if F.shape[1] != 3:
         raise ValueError(f"{args.mesh} is a tet mesh; the explicit decomposition needs a "
                          "closed triangle mesh")
-    dcp = Decomposer(V, F)
+    dcp = Decomposer(V, F, boundary=args.boundary)
     if args.field:
         try:
             v = np.load(args.field)
@@ -415,11 +437,18 @@ def build_parser() -> argparse.ArgumentParser:
     _add_quiet(p)
     p.set_defaults(func=cmd_topology)
     p = sub.add_parser("decompose", help="explicit Helmholtz-Hodge decomposition of a field "
-                                         "on a closed triangle mesh",
+                                         "on a triangle mesh (closed or with boundary)",
                        description="Decompose a face-based tangent field into curl-free, "
-                                   "divergence-free and harmonic parts (report Section 1), "
-                                   "with the topology check harmonic dim = 2g.")
-    p.add_argument("mesh", help="closed triangle mesh (.obj .off .ply .stl .vtu .msh)")
+                                   "divergence-free and harmonic parts (report Section 1; "
+                                   "with boundary: Poelke & Polthier 2016), with the topology "
+                                   "check harmonic dim = b1 = 2g + b - 1.")
+    p.add_argument("mesh", help="triangle mesh, closed or with boundary (.obj .off .ply .stl "
+                                ".vtu .msh)")
+    p.add_argument("--boundary", choices=("tangential", "normal"), default="tangential",
+                   help="boundary condition on a surface with boundary: tangential (default; "
+                        "harmonic fields tangent to the boundary, f free, g = 0 on boundary "
+                        "edges) or normal (harmonic fields normal to it, f = 0 on boundary "
+                        "vertices, g free)")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--field", metavar="FILE.npy", help="(m, 3) face field, one row per face")
     src.add_argument("--field-kind", choices=FIELD_KINDS, default="random",

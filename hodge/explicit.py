@@ -59,12 +59,17 @@ from dec.projection import (
 from dec.solvers import SingularSPDSolver, default_backend
 from hodge import operators as ops
 
-__all__ = ["INNER_PRODUCTS", "Decomposer", "Decomposition", "decompose", "face_mass_weights"]
+__all__ = ["BOUNDARY_CONDITIONS", "INNER_PRODUCTS", "Decomposer", "Decomposition", "decompose",
+           "face_mass_weights"]
 
 #: Relative normal component of an input field above which a warning is emitted.
 TANGENT_WARN = 1e-8
 #: A triangle is degenerate when its area is below this times the mean edge length squared.
 DEGENERATE_AREA = VANISH_RTOL
+#: Boundary conditions of surfaces with boundary (Poelke & Polthier 2016): ``"tangential"``
+#: (f free, g = 0 on boundary edges, harmonic fields tangent to the boundary) or ``"normal"``
+#: (f = 0 on boundary vertices, g free, harmonic fields normal to the boundary).
+BOUNDARY_CONDITIONS = ("tangential", "normal")
 #: Named inner products of face fields: ``"area"`` is the report's :math:`M_X`; the others
 #: transfer the vertex Hodge star of that kind from :mod:`dec.metric` to the faces.
 INNER_PRODUCTS = ("area", "barycentric", "circumcentric", "galerkin")
@@ -140,21 +145,22 @@ class Decomposer(HodgeDecomposer):
     harmonic_from = "remainder"
 
     def __init__(self, V, F, *, backend: str | None = None, tree: str = "bfs",
-                 inner_product="area") -> None:
+                 inner_product="area", boundary: str = "tangential") -> None:
         t0 = time.perf_counter()
         self.V = as_points(V, "V", dim=3)
         F = as_index_array(F, "F", width=3)
         if F.max() >= len(self.V):
             raise ValueError(f"F refers to vertex {int(F.max())} but V has {len(self.V)} rows")
         sc = SimplicialComplex(F, points=self.V)
+        if boundary not in BOUNDARY_CONDITIONS:
+            raise ValueError(f"boundary must be one of {', '.join(BOUNDARY_CONDITIONS)}, got "
+                             f"{boundary!r}")
         if not sc.is_manifold:
-            raise TopologyError(f"not a manifold surface: {sc._manifold_problem()}")
-        if not sc.is_closed:
-            nb = sc.n_boundary_components()
-            raise TopologyError(f"mesh has {nb} boundary loop(s); the explicit decomposition "
-                                "needs a closed surface (fill the holes or use a closed mesh)")
+            raise TopologyError(f"not a manifold surface: {sc._manifold_problem()}; repair it "
+                                "first (hodge repair IN OUT, or meshing.repair.repair_mesh)")
         if not sc.is_orientable:
-            raise TopologyError("mesh is not orientable (e.g. a Klein bottle); the "
+            kind = "a Moebius band" if not sc.is_closed else "a Klein bottle"
+            raise TopologyError(f"mesh is not orientable (e.g. {kind}); the "
                                 "decomposition needs an orientable surface")
         F_used = np.array(F)
         reoriented = 0
@@ -189,6 +195,7 @@ class Decomposer(HodgeDecomposer):
         self.tree = tree
         self.timings = {"operators": 0.0, "setup_checks": time.perf_counter() - t0}
         self.reoriented_faces = reoriented
+        self.boundary = boundary
         self.inner_product  # noqa: B018 - validates the weights now, not at the first field
 
     # ---------------------------------------------------------------- discretisation
@@ -213,18 +220,53 @@ class Decomposer(HodgeDecomposer):
             return {"G_V": G, "C": C, "JG_E": JG, "D": D, "L_V": (D @ G).tocsr(),
                     "L_E": (C @ JG).tocsr()}
 
-    def _build_ranges(self):
-        o = self._ops
+    @cached_property
+    def surface_boundary(self):
+        """:class:`dec.boundary.SurfaceBoundary`: loops, per-component g, b, b1."""
+        from dec.boundary import surface_boundary
+
+        return surface_boundary(self.complex, self.V)
+
+    @cached_property
+    def _free(self) -> dict:
+        """Unknowns of the two potentials and their kernel labels (the component of each
+        unknown where the Laplacian is singular on its constants, -1 where the boundary
+        values make it definite)."""
+        sb = self.surface_boundary
         vlab = self._components[1]
         elab = vlab[self.complex.index(0, self.complex.simplices(1)[:, :1])]
+        closed = sb.component_loops == 0
+        if self.boundary == "tangential":           # f free, g = 0 on boundary edges
+            fv = np.arange(len(vlab))
+            fe = np.nonzero(~sb.edge_mask)[0]
+            lv = vlab
+            le = np.where(closed[elab[fe]], elab[fe], -1)
+        else:                                       # f = 0 on boundary vertices, g free
+            fv = np.nonzero(~sb.vertex_mask)[0]
+            fe = np.arange(len(elab))
+            lv = np.where(closed[vlab[fv]], vlab[fv], -1)
+            le = elab
+        return {"vertices": fv, "edges": fe, "vertex_labels": lv, "edge_labels": le}
+
+    def _build_ranges(self):
+        o, fr = self._ops, self._free
+        fv, fe = fr["vertices"], fr["edges"]
+        lv, le = fr["vertex_labels"], fr["edge_labels"]
         backend = self.backend
+        full_v, full_e = len(fv) == o["G_V"].shape[1], len(fe) == o["C"].shape[0]
+        G = o["G_V"] if full_v else o["G_V"][:, fv]
+        D = o["D"] if full_v else o["D"][fv]
+        LV = o["L_V"] if full_v else o["L_V"][fv][:, fv]
+        JG = o["JG_E"] if full_e else o["JG_E"][:, fe]
+        C = o["C"] if full_e else o["C"][fe]
+        LE = o["L_E"] if full_e else o["L_E"][fe][:, fe]
         return [
-            OperatorRange("curl_free", o["G_V"], adjoint=o["D"], normal_matrix=o["L_V"],
-                          solver=lambda N: SingularSPDSolver(N, vlab, backend),
+            OperatorRange("curl_free", G, adjoint=D, normal_matrix=LV,
+                          solver=lambda N: SingularSPDSolver(N, lv, backend),
                           inner=self.inner_product, potential="f", timings=self.timings,
                           timing_key="factor_L_V"),
-            OperatorRange("div_free", o["JG_E"], adjoint=o["C"], normal_matrix=o["L_E"],
-                          solver=lambda N: SingularSPDSolver(N, elab, backend),
+            OperatorRange("div_free", JG, adjoint=C, normal_matrix=LE,
+                          solver=lambda N: SingularSPDSolver(N, le, backend),
                           inner=self.inner_product, potential="g", timings=self.timings,
                           timing_key="factor_L_E"),
         ]
@@ -252,59 +294,94 @@ class Decomposer(HodgeDecomposer):
     # ---------------------------------------------------------------- topology
     @cached_property
     def topology(self) -> dict:
-        """Betti numbers (gudhi, Z/2), genus per component (from chi), expected 2g.
+        """Betti numbers (gudhi, Z/2), genus and boundary loops per component (from chi), and
+        the expected harmonic dimension of the chosen boundary condition.
 
-        ``component_genera`` cross-checks gudhi's ``b1`` with the Euler characteristic of each
-        component; on a closed orientable surface homology has no torsion, so one field
-        suffices.
+        ``b1`` is gudhi's :math:`b_1(M)` (the dimension of the tangential harmonic space) and
+        ``relative_b1`` the :math:`b_1` of :math:`M` with a cone over its boundary, i.e.
+        :math:`b_1(M, \\partial M)` (the normal one), computed independently by gudhi; both
+        must equal :math:`\\sum_c 2 g_c + b_c - 1` (:math:`2 g_c` for a closed component),
+        with :math:`g_c` from the Euler characteristic. On an orientable surface homology has
+        no torsion, so one field suffices.
         """
         with self._timed("topology"):
             b2 = self.complex.betti_numbers(2)
-            genera = self.complex.component_genera()
+            sb = self.surface_boundary
+            genera = sb.component_genera
+            if sb.n_loops:
+                from dec.boundary import cone_over_boundary
+
+                relative = int(cone_over_boundary(self.complex)[0].betti_numbers(2)[1])
+            else:
+                relative = int(b2[1])
+            expected_sum = int(sb.component_b1.sum())
             out = {"betti": b2, "genus": int(genera.sum()),
                    "component_genera": genera.tolist(), "components": len(genera),
-                   "expected_harmonic_dim": int(b2[1])}
-            if b2[1] != 2 * out["genus"]:
-                raise TopologyError(f"Betti numbers {b2} do not fit a closed orientable "
-                                    f"surface of genus {out['genus']}")
+                   "boundary": self.boundary, "boundary_loops": sb.n_loops,
+                   "component_boundary_loops": sb.component_loops.tolist(),
+                   "component_b1": sb.component_b1.tolist(),
+                   "loops": [dict(lp) for lp in sb.loops],
+                   "b1": int(b2[1]), "relative_b1": relative,
+                   "expected_harmonic_dim": int(b2[1]) if self.boundary == "tangential"
+                   else relative}
+            if b2[1] != expected_sum or relative != expected_sum:
+                raise TopologyError(f"Betti numbers {b2} (relative b1 {relative}) do not fit "
+                                    f"an orientable surface with genera {genera.tolist()} "
+                                    f"and boundary loops {sb.component_loops.tolist()}")
         return out
 
     # ---------------------------------------------------------------- harmonic basis
-    def _build_harmonic_space(self) -> HarmonicSpace:
-        r"""Tree-cotree generators made into curl-free face fields minus their exact part
-        (:math:`L_V` solves with the factor already made). Evidence besides the core's
-        generic check: the kernel count :math:`2|F| - \operatorname{rank} G_V -
-        \operatorname{rank} JG_E`, with each rank = size minus the pinned constants of a
-        factorisation that succeeded (so the kernels are exactly those constants)."""
+    def _cocycles(self) -> tuple[np.ndarray, str]:
+        """Closed 1-cochains whose face fields span the harmonic space (with the method)."""
+        from dec.boundary import relative_cohomology_basis
         from dec.cohomology import cohomology_basis
 
-        expected = self.topology["expected_harmonic_dim"]
-        solver_V, solver_E = self._solver_V, self._solver_E          # factor once
-        with self._timed("harmonic_basis"):
+        if not self.surface_boundary.n_loops:
             # b1 was checked against gudhi in `topology`; the generators certify themselves
             # (pairing with their cycles is the identity), so skip the second gudhi run
-            W = cohomology_basis(self.complex, method="tree-cotree", tree=self.tree,
-                                 check_betti=False)
+            return (cohomology_basis(self.complex, method="tree-cotree", tree=self.tree,
+                                     check_betti=False),
+                    "tree-cotree cohomology generators minus their exact parts")
+        if self.boundary == "tangential":
+            return (cohomology_basis(self.complex, method="general"),
+                    "cohomology generators of M (gudhi-paired) minus their exact parts")
+        return (relative_cohomology_basis(self.complex)[0],
+                "relative cocycles (M with a cone over its boundary) minus their exact parts")
+
+    def _build_harmonic_space(self) -> HarmonicSpace:
+        r"""Closed non-exact 1-cochains (absolute ones for ``tangential``, relative ones,
+        zero on the boundary, for ``normal``) made into curl-free face fields, minus their
+        exact part (solves with the factor already made, with the boundary condition of
+        the curl-free range). Evidence besides the core's generic check: the kernel count
+        :math:`2|F| - \operatorname{rank} G - \operatorname{rank} JG` of the two ranges, with
+        each rank = number of unknowns minus the pinned constants of a factorisation that
+        succeeded (so the kernels are exactly those constants), and the number of cocycles."""
+        expected = self.topology["expected_harmonic_dim"]
+        rng_V, rng_E = self.core.ranges
+        solver_V, solver_E = self._solver_V, self._solver_E          # factor once
+        with self._timed("harmonic_basis"):
+            W, method = self._cocycles()
             m = len(self.F)
             if W.shape[1]:
                 U = ops.local_potential_field(self.complex, self.V, self.F, W)
                 U = U.reshape(W.shape[1], -1).T
-                H = U - self.G_V @ solver_V.solve(self.D @ U)   # co-exact part is 0: C U = 0
+                H = U - rng_V.A @ solver_V.solve(rng_V.adjoint @ U)   # co-exact part: C U = 0
             else:
                 H = np.zeros((3 * m, 0))
-        n_v, n_e = self.G_V.shape[1], self.L_E.shape[0]
-        rank_G = n_v - solver_V.n_blocks
-        rank_JG = n_e - solver_E.n_blocks
+        rank_G = rng_V.A.shape[1] - solver_V.n_blocks
+        rank_JG = rng_E.A.shape[1] - solver_E.n_blocks
         count = 2 * m - rank_G - rank_JG
+        source = ("gudhi b1 (Z/2) of the surface" if self.boundary == "tangential"
+                  or not self.surface_boundary.n_loops else
+                  "gudhi b1 (Z/2) of the surface with a cone over its boundary")
         return HarmonicSpace(
-            basis=H, expected_dim=expected, expected_source="gudhi b1 (Z/2) of the surface",
-            method="tree-cotree cohomology generators minus their exact parts",
+            basis=H, expected_dim=expected, expected_source=source, method=method,
             checks=(
                 Check("kernel count 2|F| - rank G_V - rank JG_E", int(count), expected,
                       passed=int(count) == expected,
                       detail=f"rank G_V = {rank_G}, rank JG_E = {rank_JG} (pinned "
                              "factorisations)"),
-                Check("tree-cotree generators", int(W.shape[1]), expected,
+                Check("cocycles (cohomology generators)", int(W.shape[1]), expected,
                       passed=W.shape[1] == expected),
             ))
 
@@ -343,12 +420,47 @@ class Decomposer(HodgeDecomposer):
             "reoriented_faces": self.reoriented_faces,
             "vertices": sc.n_simplices(0), "edges": sc.n_simplices(1),
             "faces": sc.n_simplices(2),
+            "boundary_residual": self._boundary_residual(harmonic),
         })
         return out
 
+    def _boundary_residual(self, h: np.ndarray) -> float:
+        r"""How far the harmonic part is from its boundary condition, on the faces along the
+        boundary: :math:`(\sum_e w_t (h_t \cdot u_e)^2 / \sum_e w_t |h_t|^2)^{1/2}` over the
+        boundary edges ``e`` (face ``t``), with :math:`u_e` the in-plane unit conormal
+        (``tangential``: the normal component) or the unit edge direction (``normal``: the
+        tangential component, zero to round-off since :math:`C h = 0`). 0 when closed."""
+        sb = self.surface_boundary
+        if not sb.n_loops:
+            return 0.0
+        sc = self.complex
+        rows = np.nonzero(sb.edge_mask)[0]
+        B = abs(sc.boundary(2)).tocsr()[rows]
+        faces = B.indices                               # one face per boundary edge
+        E = sc.simplices(1)[rows]
+        u = self.V[E[:, 1]] - self.V[E[:, 0]]
+        if self.boundary == "tangential":
+            u = np.cross(u, ops.face_normals(self.V, self.F)[faces])
+        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        ht = h.reshape(-1, 3)[faces]
+        w = self.weights[faces]
+        den = float(np.sum(w * np.einsum("ij,ij->i", ht, ht)))
+        num = float(np.sum(w * np.einsum("ij,ij->i", ht, u) ** 2))
+        return float(np.sqrt(num / den)) if den > 0 else 0.0
+
     def _make_result(self, parts, potentials, remainder, report, x) -> Decomposition:
         m = len(self.F)
-        return Decomposition({k: p.reshape(m, 3) for k, p in parts.items()}, potentials,
+        fr = self._free
+        full = {}
+        for key, idx, n in (("f", fr["vertices"], self.G_V.shape[1]),
+                            ("g", fr["edges"], self.C.shape[0])):
+            p = potentials[key]
+            if len(idx) == n:
+                full[key] = p
+            else:                                      # zero on the constrained unknowns
+                full[key] = np.zeros(n)
+                full[key][idx] = p
+        return Decomposition({k: p.reshape(m, 3) for k, p in parts.items()}, full,
                              remainder.reshape(m, 3), report)
 
 

@@ -174,7 +174,6 @@ def test_decompose_field_file_and_out(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("make, fragment", [
-    (lambda d: P.torus()[1][1:], "1 boundary loop"),
     (lambda d: P.klein_bottle()[1], "not orientable"),
 ])
 def test_decompose_bad_meshes_exit_2(tmp_path, capsys, make, fragment):

@@ -201,14 +201,17 @@ def test_convergence_torus_with_harmonic_parts():
 # ---------------------------------------------------------------- bad input
 
 
-def test_open_mesh_refused_with_loop_count():
+def test_open_mesh_decomposed_with_loop_count():
+    """Open meshes were refused before the boundary-aware decomposition (tests/
+    test_boundary.py); now the loops are counted and b1 = 2g + b - 1 harmonic fields found."""
     V, F = P.torus()
-    with pytest.raises(TopologyError, match="1 boundary loop"):
-        Decomposer(V, F[1:])
-    with pytest.raises(TopologyError, match="3 boundary loop"):
-        holes = [0, 100, 200]                       # three faces with no common vertex
-        assert len(np.unique(F[holes])) == 9
-        Decomposer(V, np.delete(F, holes, axis=0))
+    rep = Decomposer(V, F[1:]).decompose(random_tangent_field(V, F[1:])).report
+    assert rep["boundary_loops"] == 1 and rep.harmonic_dim == 2 and rep.passed
+    holes = [0, 100, 200]                       # three faces with no common vertex
+    assert len(np.unique(F[holes])) == 9
+    F3 = np.delete(F, holes, axis=0)
+    rep = Decomposer(V, F3).decompose(random_tangent_field(V, F3)).report
+    assert rep["boundary_loops"] == 3 and rep.harmonic_dim == 4 and rep.passed
 
 
 def test_non_manifold_and_non_orientable_refused():

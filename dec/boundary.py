@@ -1,0 +1,160 @@
+r"""The boundary of a surface: its loops, the topology of each component, and relative
+cohomology through a cone over the boundary.
+
+For a compact orientable surface :math:`M` with genus :math:`g` and :math:`b` boundary loops
+(per connected component), :math:`\chi = 2 - 2g - b` and :math:`b_1(M) = 2g + b - 1` when
+:math:`b \ge 1` (:math:`2g` when closed). By Lefschetz duality
+:math:`b_1(M, \partial M) = b_1(M)`; it is computed here independently, as :math:`b_1` of the
+complex :math:`M \cup C\partial M` (one apex vertex joined to every boundary edge): for a
+non-empty boundary, :math:`\tilde H_*(M \cup C\partial M) \cong H_*(M, \partial M)`, and the
+cone changes only :math:`b_0` (it joins the components that have a boundary).
+
+:func:`relative_cohomology_basis` turns a cohomology basis of the coned complex into closed
+1-cochains of :math:`M` that vanish on every boundary edge (relative cocycles): with
+:math:`W` closed on :math:`M \cup C\partial M`, put :math:`\varphi(v) = -W(v, o)` on the
+boundary vertices (``o`` the apex, the largest label), :math:`\varphi = 0` elsewhere; then
+:math:`W - d\varphi` is closed, zero on the cone edges, hence zero on each boundary edge
+``ab`` (closedness on the cone triangle ``(a, b, o)``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.sparse import csgraph, csr_matrix
+
+from dec.cohomology import cohomology_basis
+from dec.complex import SimplicialComplex
+from dec.errors import TopologyError
+
+__all__ = ["SurfaceBoundary", "cone_over_boundary", "relative_cohomology_basis",
+           "surface_boundary"]
+
+#: A relative cocycle must vanish on the boundary edges to this (relative to its largest value).
+RELATIVE_TOL = 1e-9
+
+
+@dataclass(frozen=True)
+class SurfaceBoundary:
+    """Boundary data of a 2-manifold (with or without boundary).
+
+    ``edge_mask`` / ``vertex_mask`` mark the boundary edges (rows of ``simplices(1)``) and
+    vertices (rows of ``simplices(0)``); ``loop_of_edge`` the loop of each boundary edge (-1
+    elsewhere); ``loops`` one dict per loop (``component``, ``vertices``, ``edges``,
+    ``length``); per component (label order of ``connected_components``): ``component_chi``,
+    ``component_loops`` (b), ``component_genera`` (g) and ``component_b1`` (2g + b - 1, or 2g
+    when closed)."""
+
+    edge_mask: np.ndarray
+    vertex_mask: np.ndarray
+    loop_of_edge: np.ndarray
+    loops: tuple[dict, ...]
+    component_chi: np.ndarray
+    component_loops: np.ndarray
+    component_genera: np.ndarray
+    component_b1: np.ndarray
+
+    @property
+    def n_loops(self) -> int:
+        return len(self.loops)
+
+
+def surface_boundary(sc: SimplicialComplex, points=None) -> SurfaceBoundary:
+    """Boundary loops of a 2-manifold ``sc`` and the genus of each component from
+    :math:`\\chi_c = 2 - 2 g_c - b_c`; loop lengths need ``points`` (or ``sc.points``).
+
+    Raises
+    ------
+    TopologyError
+        If ``sc`` is not a 2-manifold, or a component's genus is not a non-negative integer
+        (non-orientable).
+    """
+    if sc.dim != 2:
+        raise TopologyError(f"a surface is needed (dimension 2), got dimension {sc.dim}")
+    sc.require_manifold()
+    pts = sc.points if points is None else np.asarray(points, dtype=np.float64)
+    E = sc.simplices(1)
+    emask = sc.coface_count(1) == 1
+    nV = sc.n_simplices(0)
+    bE = E[emask]
+    rows = sc.index(0, bE.reshape(-1, 1)).reshape(-1, 2)
+    vmask = np.zeros(nV, dtype=bool)
+    vmask[rows.reshape(-1)] = True
+    ncomp, vlab = sc.connected_components()
+    loop_of_edge = np.full(len(E), -1, dtype=np.int64)
+    loops = []
+    if len(bE):
+        g = csr_matrix((np.ones(len(rows)), (rows[:, 0], rows[:, 1])), shape=(nV, nV))
+        _, lab = csgraph.connected_components(g, directed=False)
+        used, edge_loop = np.unique(lab[rows[:, 0]], return_inverse=True)
+        loop_of_edge[np.nonzero(emask)[0]] = edge_loop
+        length = np.zeros(len(used))
+        if pts is not None:
+            np.add.at(length, edge_loop, np.linalg.norm(pts[bE[:, 1]] - pts[bE[:, 0]], axis=1))
+        counts = np.bincount(edge_loop, minlength=len(used))
+        first = np.zeros(len(used), dtype=np.int64)
+        first[edge_loop[::-1]] = rows[::-1, 0]
+        for i in range(len(used)):
+            loops.append({"component": int(vlab[first[i]]), "vertices": int(counts[i]),
+                          "edges": int(counts[i]), "length": float(length[i])})
+    chi = np.zeros(ncomp, dtype=np.int64)
+    for k in range(3):
+        first_v = sc.index(0, sc.simplices(k)[:, :1])
+        chi += (-1) ** k * np.bincount(vlab[first_v], minlength=ncomp)
+    b = np.bincount(np.array([lp["component"] for lp in loops], dtype=np.int64),
+                    minlength=ncomp)
+    twice_g = 2 - chi - b
+    if (twice_g < 0).any() or (twice_g % 2).any():
+        c = int(np.nonzero((twice_g < 0) | (twice_g % 2 == 1))[0][0])
+        raise TopologyError(f"component {c} has Euler characteristic {chi[c]} and {b[c]} "
+                            "boundary loop(s): not an orientable surface")
+    genera = twice_g // 2
+    b1 = np.where(b > 0, 2 * genera + b - 1, 2 * genera)
+    return SurfaceBoundary(edge_mask=emask, vertex_mask=vmask, loop_of_edge=loop_of_edge,
+                           loops=tuple(loops), component_chi=chi, component_loops=b,
+                           component_genera=genera, component_b1=b1)
+
+
+def cone_over_boundary(sc: SimplicialComplex) -> tuple[SimplicialComplex, int]:
+    """``(K, apex)``: the triangles of ``sc`` plus one triangle ``(a, b, apex)`` for every
+    boundary edge ``ab``, with ``apex`` a new vertex label (one more than the largest)."""
+    F = sc.simplices(2)
+    apex = int(sc.vertices.max()) + 1 if sc.n_simplices(0) else 0
+    bE = sc.simplices(1)[sc.coface_count(1) == 1]
+    cone = np.column_stack([bE, np.full(len(bE), apex, dtype=bE.dtype)])
+    return SimplicialComplex(np.vstack([F, cone]) if len(cone) else F), apex
+
+
+def relative_cohomology_basis(sc: SimplicialComplex) -> tuple[np.ndarray, SimplicialComplex]:
+    """``(W, K)``: ``W`` ``(n_1, r)`` closed 1-cochains of ``sc`` (edge order of
+    ``sc.simplices(1)``) vanishing on the boundary edges, a basis of
+    :math:`H^1(M, \\partial M; \\mathbb{R})` (``r = b_1`` of the cone ``K``), made from the
+    certified cohomology basis of ``K`` as in the module docstring.
+
+    Raises
+    ------
+    TopologyError
+        If a cocycle does not vanish on the boundary to :data:`RELATIVE_TOL`.
+    """
+    K, apex = cone_over_boundary(sc)
+    WK = cohomology_basis(K, method="general")
+    E = sc.simplices(1)
+    if WK.shape[1] == 0:
+        return np.zeros((len(E), 0)), K
+    rows_M = K.index(1, E)
+    bV = np.unique(E[sc.coface_count(1) == 1])
+    phi = np.zeros((K.n_simplices(0), WK.shape[1]))
+    if len(bV):
+        spokes = K.index(1, np.column_stack([bV, np.full(len(bV), apex, dtype=bV.dtype)]))
+        phi[K.index(0, bV.reshape(-1, 1))] = -WK[spokes]
+    a = K.index(0, E[:, :1])
+    b = K.index(0, E[:, 1:])
+    W = WK[rows_M] - (phi[b] - phi[a])
+    bmask = sc.coface_count(1) == 1
+    scale = max(float(np.abs(W).max()), 1.0)
+    if bmask.any() and float(np.abs(W[bmask]).max()) > RELATIVE_TOL * scale:
+        raise TopologyError("internal error: a relative cocycle does not vanish on the "
+                            "boundary")
+    W[bmask] = 0.0
+    return W, K
