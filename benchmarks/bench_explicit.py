@@ -1,7 +1,8 @@
 """Benchmark of the explicit Helmholtz-Hodge decomposition (report Section 1).
 
-For closed tori (and genus-3 surfaces) of about 1e4, 1e5, 1e6 (and 4e6 with ``--max 4e6``)
-faces: operator build, the two factorisations, the harmonic basis (2g solves), the first
+For closed tori, genus-3 surfaces and an open surface (``holed``: a torus with 100 holes, the
+tangential boundary condition) of about 1e4, 1e5, 1e6 (and 4e6 with ``--max 4e6``) faces:
+operator build, the two factorisations, the harmonic basis (2g solves), the first
 decomposition, each further field, peak memory, and in the same process a plain baseline:
 ``scipy.sparse.linalg.spsolve`` on the two pinned Poisson systems for one field, no factor
 reuse, SciPy defaults. Each size runs in its own subprocess (peak RSS is its own).
@@ -26,6 +27,12 @@ def _mesh(kind: str, faces: int):
     if kind == "torus":
         n_minor = max(4, int(round(math.sqrt(faces / 4))))
         return P.torus(n_major=2 * n_minor, n_minor=n_minor)
+    if kind == "holed":
+        # an open surface: a torus with 100 holes along its outer equator (10 below 1e5 faces)
+        n_minor = max(4, int(round(math.sqrt(faces / 4))))
+        holes = 100 if faces >= 1e5 else 10
+        return P.holed_torus(holes, hole_radius=0.025 if holes == 100 else 0.2,
+                             n_major=2 * n_minor, n_minor=n_minor)
     # genus_surface(3, resolution=r) has about 136 r^2 faces
     r = max(1, int(round(math.sqrt(faces / 136))))
     return P.genus_surface(3, resolution=r, smooth=10)
@@ -96,7 +103,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--max", type=float, default=1e6)
     ap.add_argument("--baseline-max", type=float, default=1e6)
-    ap.add_argument("--kinds", default="torus,genus3")
+    ap.add_argument("--kinds", default="torus,genus3,holed")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--case", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args()

@@ -21,11 +21,17 @@ from dec._validate import as_int, as_real
 from dec.geometry import TINY, VANISH_RTOL, tet_signed_volumes, triangle_double_normals
 
 __all__ = [
+    "annulus",
+    "cylinder",
+    "disk",
     "genus_surface",
+    "holed_genus_surface",
+    "holed_torus",
     "icosphere",
     "klein_bottle",
     "kuhn_grid",
     "moebius_strip",
+    "pair_of_pants",
     "projective_plane",
     "single_tet",
     "single_triangle",

@@ -74,6 +74,12 @@ __all__ = [
 #: relative M-norm at most this. Exact harmonic fields measure 1e-15 to 1e-12 here; a gradient
 #: or a co-gradient direction measures O(1).
 HARMONIC_TOL = 1e-6
+#: Rows per chunk of a Gram matrix of blocks of fields.
+ROW_CHUNK = 1 << 16
+#: Above this many harmonic fields the certificate probes random combinations first.
+PROBE_MIN = 16
+#: Number of random combinations probed.
+PROBE_COUNT = 4
 #: Relative eigenvalue of the Gram matrix under which supplied columns count as dependent.
 GRAM_RANK_TOL = 1e-10
 
@@ -147,8 +153,16 @@ class InnerProduct:
         return x / self.diagonal if x.ndim == 1 else x / self.diagonal[:, None]
 
     def inner(self, a: np.ndarray, b: np.ndarray):
-        """``a^T M b`` (a number for vectors, a matrix for blocks of columns)."""
-        return a.T @ self.apply(b)
+        """``a^T M b`` (a number for vectors, a matrix for blocks of columns; blocks are
+        summed over row chunks, so no field-sized temporary is made)."""
+        if self.diagonal is None or b.ndim == 1 or len(b) <= ROW_CHUNK:
+            return a.T @ self.apply(b)
+        out = None
+        for lo in range(0, len(b), ROW_CHUNK):
+            hi = lo + ROW_CHUNK
+            part = a[lo:hi].T @ (self.diagonal[lo:hi, None] * b[lo:hi])
+            out = part if out is None else out + part
+        return out
 
     def norm(self, a: np.ndarray) -> float:
         """``sqrt(a^T M a)`` of a vector."""
@@ -180,6 +194,11 @@ class Range:
 
     def project(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
         """``(P x, potential)`` for a vector or a block of columns."""
+        raise NotImplementedError
+
+    def gram(self, Q: np.ndarray) -> np.ndarray:
+        """:math:`Q^T M P Q` (``d x d``): the squared M-norms of the components of the columns
+        of ``Q`` in this range (and their cross terms)."""
         raise NotImplementedError
 
     backend: str | None = None
@@ -258,14 +277,22 @@ class OperatorRange(Range):
         ``range.solver.nbytes`` extracts it)."""
         return getattr(self.solver, "nbytes_if_cheap", None)
 
-    def project(self, x):
+    def _potential(self, x):
         b = self.adjoint @ x
         if self.residual_scale:
             scale = np.linalg.norm(self._abs_adjoint @ np.abs(x), axis=0)
-            p = self.solver.solve(b, scale=scale)
-        else:
-            p = self.solver.solve(b)
+            return b, self.solver.solve(b, scale=scale)
+        return b, self.solver.solve(b)
+
+    def project(self, x):
+        _, p = self._potential(x)
         return self.A @ p, p
+
+    def gram(self, Q):
+        r""":math:`Q^T M A N^{+} A^T M Q = b^T p` with :math:`b = A^T M Q`, :math:`N p = b`:
+        potential-sized arrays only, no field-sized ones."""
+        b, p = self._potential(Q)
+        return b.T @ p
 
 
 class PointwiseRange(Range):
@@ -277,6 +304,7 @@ class PointwiseRange(Range):
 
     def project(self, x):
         return self._project(x), None
+
 
 
 # ---------------------------------------------------------------------------- certificate
@@ -473,21 +501,49 @@ class ProjectionCore:
         parts, _ = self.project_ranges(x)
         return x - sum(parts.values())
 
+    def range_gram(self, Q: np.ndarray) -> np.ndarray:
+        r""":math:`K = \sum_A Q^T M P_A Q`: for M-orthonormal ``Q``, the eigenvalues of ``K``
+        are the squared range components of the principal directions of ``span Q`` (the
+        ranges being mutually orthogonal, :math:`\sum_A |P_A q|^2 = |\sum_A P_A q|^2`)."""
+        K = np.zeros((Q.shape[1], Q.shape[1]))
+        for r in self.ranges:
+            if isinstance(r, PointwiseRange):
+                K += self.inner.inner(Q, r.project(Q)[0])
+            else:
+                K += r.gram(Q)
+        return 0.5 * (K + K.T)
+
+    def _range_components(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Range components ``sigma`` of the principal directions ``U`` of ``span Q``.
+
+        Above :data:`PROBE_MIN` columns, :data:`PROBE_COUNT` random combinations are probed
+        first: if none has a range component above the tolerance, no direction has (a bad
+        direction enters a Gaussian combination with probability 1), and every direction
+        is reported at the probes' largest value; otherwise all columns are measured."""
+        d = Q.shape[1]
+        if d > PROBE_MIN:
+            G = np.random.default_rng(0).standard_normal((d, PROBE_COUNT))
+            G /= np.linalg.norm(G, axis=0)
+            Kp = self.range_gram(Q @ G)
+            probe = np.sqrt(np.clip(np.diag(Kp), 0.0, None))
+            if probe.max() <= HARMONIC_TOL:
+                return np.full(d, float(probe.max())), np.eye(d)
+        sig2, U = np.linalg.eigh(self.range_gram(Q))
+        return np.sqrt(np.clip(sig2, 0.0, None)), U
+
     def certify(self, space: HarmonicSpace) -> tuple[np.ndarray, HarmonicCertificate]:
         """M-orthonormal basis of the harmonic directions of ``space`` and its certificate."""
         B = np.asarray(space.basis, dtype=np.float64)
         if B.ndim != 2 or B.shape[0] != self.inner.n:
             raise ValueError(f"harmonic basis must have shape ({self.inner.n}, d), got "
                              f"{B.shape}")
+        supplied = int(B.shape[1])
         Q, rank, _ = self.inner.orthonormalise(B)
+        del B
         if rank:
-            parts, _ = self.project_ranges(Q)
-            R = sum(parts.values())
-            K = self.inner.inner(R, R)
-            sig2, U = np.linalg.eigh(0.5 * (K + K.T))
-            sig = np.sqrt(np.clip(sig2, 0.0, None))
+            sig, U = self._range_components(Q)
             good = sig <= HARMONIC_TOL
-            H = Q @ U[:, good]
+            H = Q if good.all() else Q @ U[:, good]
             residuals = tuple(float(s) for s in sig)
         else:
             H, residuals = Q, ()
@@ -495,13 +551,13 @@ class ProjectionCore:
         checks = (
             Check("harmonic directions found",
                   found, space.expected_dim, passed=found == space.expected_dim,
-                  detail=f"{B.shape[1]} supplied, {rank} independent, "
+                  detail=f"{supplied} supplied, {rank} independent, "
                          f"largest range component "
                          f"{max(residuals, default=0.0):.1e} (tol {HARMONIC_TOL:g})"),
         ) + tuple(space.checks)
         cert = HarmonicCertificate(method=space.method, expected_dim=space.expected_dim,
                                    expected_source=space.expected_source, found_dim=found,
-                                   supplied_dim=int(B.shape[1]), range_residuals=residuals,
+                                   supplied_dim=supplied, range_residuals=residuals,
                                    checks=checks)
         return H, cert
 

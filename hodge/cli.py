@@ -226,25 +226,32 @@ def _print_decomposition(title: str, res) -> bool:
     return _print_result(title, res.report, rows, checks)
 
 
-def _write_parts(out_dir, V, F, res, v) -> list[str]:
+def _write_parts(out_dir, dcp, res, v) -> list[str]:
+    """npz, vtu (with the boundary loops as line cells) and a picture (boundary drawn)."""
     from pathlib import Path
 
     import numpy as np
 
     from meshing.io import write_mesh
 
+    V, F = dcp.V, dcp.F
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     parts = {"input": v, "curl_free": res.curl_free, "div_free": res.div_free,
              "harmonic": res.harmonic}
     np.savez(out / "decomposition.npz", V=V, F=F, f=res.f, g=res.g, **parts)
-    write_mesh(out / "decomposition.vtu", V, F, cell_data=parts)
+    sb = dcp.surface_boundary
+    edges = dcp.complex.simplices(1)[sb.edge_mask] if sb.n_loops else None
+    write_mesh(out / "decomposition.vtu", V, F, cell_data=parts, lines=edges)
     from hodge.pictures import plot_parts
 
+    title = "explicit Helmholtz-Hodge decomposition"
+    if sb.n_loops:
+        title += f" ({dcp.boundary} boundary condition, {sb.n_loops} loops)"
     png = plot_parts(V, F, {"input (tangential part)": res.curl_free + res.div_free +
                             res.harmonic, "curl-free": res.curl_free,
                             "divergence-free": res.div_free, "harmonic": res.harmonic},
-                     out / "decomposition.png", title="explicit Helmholtz-Hodge decomposition")
+                     out / "decomposition.png", title=title, boundary_edges=edges)
     return [str(out / "decomposition.npz"), str(out / "decomposition.vtu"), png]
 
 
@@ -274,7 +281,7 @@ def cmd_decompose(args) -> int:
                                       args.field_kind})
     if args.out:
         _stage(f"writing parts and picture to {args.out}")
-        rep["written"] = _write_parts(args.out, dcp.V, dcp.F, res, v)
+        rep["written"] = _write_parts(args.out, dcp, res, v)
     if args.json:
         _print_json(rep)
         return 0 if res.report.passed else 1
@@ -398,7 +405,7 @@ def cmd_demo(args) -> int:
                                       "field": "mixed"})
     if args.out:
         _stage(f"writing parts and pictures to {args.out}")
-        rep["written"] = _write_parts(args.out, dcp.V, dcp.F, res, v)
+        rep["written"] = _write_parts(args.out, dcp, res, v)
     passed = imp_res.report.passed and res.report.passed
     if args.json:
         _print_json({"implicit_torus": imp, "explicit_torus": rep})

@@ -363,9 +363,8 @@ class Decomposer(HodgeDecomposer):
             W, method = self._cocycles()
             m = len(self.F)
             if W.shape[1]:
-                U = ops.local_potential_field(self.complex, self.V, self.F, W)
-                U = U.reshape(W.shape[1], -1).T
-                H = U - rng_V.A @ solver_V.solve(rng_V.adjoint @ U)   # co-exact part: C U = 0
+                H = ops.local_potential_operator(self.complex, self.V, self.F) @ W
+                H -= rng_V.A @ solver_V.solve(rng_V.adjoint @ H)     # co-exact part: C U = 0
             else:
                 H = np.zeros((3 * m, 0))
         rank_G = rng_V.A.shape[1] - solver_V.n_blocks
@@ -429,7 +428,13 @@ class Decomposer(HodgeDecomposer):
         boundary: :math:`(\sum_e w_t (h_t \cdot u_e)^2 / \sum_e w_t |h_t|^2)^{1/2}` over the
         boundary edges ``e`` (face ``t``), with :math:`u_e` the in-plane unit conormal
         (``tangential``: the normal component) or the unit edge direction (``normal``: the
-        tangential component, zero to round-off since :math:`C h = 0`). 0 when closed."""
+        tangential component, zero to round-off since :math:`C h = 0`). 0 when closed.
+
+        The tangential condition holds only weakly (:math:`D h = 0` at the boundary vertices):
+        measured 5e-15 on the staggered annulus, whose edges follow the circles, but 0.3-0.6
+        on holes cut out of a torus by removing faces, whose zig-zag edges are not tangent to
+        the smooth boundary the fields converge to (it does not fall under refinement there,
+        while the part of the field on those faces does)."""
         sb = self.surface_boundary
         if not sb.n_loops:
             return 0.0

@@ -25,6 +25,7 @@ __all__ = [
     "face_normals",
     "gradient",
     "local_potential_field",
+    "local_potential_operator",
     "rotated_edge_gradient",
 ]
 
@@ -121,6 +122,26 @@ def rotated_edge_gradient(sc: SimplicialComplex, V: np.ndarray, F: np.ndarray) -
     return R
 
 
+def local_potential_operator(sc: SimplicialComplex, V: np.ndarray,
+                             F: np.ndarray) -> sp.csr_matrix:
+    r"""The linear map ``L`` (``3|F| x |E|``) of :func:`local_potential_field`:
+    :math:`(L\omega)_t = s_{ab}\,\omega(ab)\nabla B_b + s_{ac}\,\omega(ac)\nabla B_c`
+    (:math:`s = \pm 1` the orientation of the sorted edge relative to the face's), two
+    entries per row; ``L @ W`` turns a block of cochains into a block of fields at once."""
+    g = barycentric_gradients(V, F)
+    m = len(F)
+    e_ab = sc.index(1, F[:, [0, 1]])
+    e_ac = sc.index(1, F[:, [0, 2]])
+    s_ab = np.where(F[:, 0] < F[:, 1], 1.0, -1.0)
+    s_ac = np.where(F[:, 0] < F[:, 2], 1.0, -1.0)
+    data = np.stack([s_ab[:, None] * g[:, 1], s_ac[:, None] * g[:, 2]], axis=2)   # (m, 3, 2)
+    cols = np.broadcast_to(np.stack([e_ab, e_ac], axis=1)[:, None, :], (m, 3, 2))
+    L = sp.csr_matrix((data.reshape(-1), cols.reshape(-1), np.arange(0, 6 * m + 1, 2)),
+                      shape=(3 * m, sc.n_simplices(1)))
+    L.sum_duplicates()
+    return L
+
+
 def local_potential_field(sc: SimplicialComplex, V: np.ndarray, F: np.ndarray,
                           omega: np.ndarray) -> np.ndarray:
     r"""Face-constant field of a closed 1-cochain: on each face the gradient of the linear
@@ -129,15 +150,11 @@ def local_potential_field(sc: SimplicialComplex, V: np.ndarray, F: np.ndarray,
     along each edge equal :math:`\omega(e)/|e|`, so :math:`C u = 0` and ``u`` integrates to
     :math:`\omega` along every edge (exactly when :math:`d\omega = 0` on the face).
 
-    ``omega`` is ``(n_E,)`` or ``(n_E, c)``; returns ``(m, 3)`` or ``(c, m, 3)``.
+    ``omega`` is ``(n_E,)`` or ``(n_E, c)``; returns ``(m, 3)`` or ``(c, m, 3)``
+    (:func:`local_potential_operator` gives the ``(3m, c)`` block directly).
     """
     omega = np.asarray(omega, dtype=np.float64)
     cols = omega.reshape(len(omega), -1)
-    g = barycentric_gradients(V, F)
-    e_ab = sc.index(1, F[:, [0, 1]])
-    e_ac = sc.index(1, F[:, [0, 2]])
-    s_ab = np.where(F[:, 0] < F[:, 1], 1.0, -1.0)
-    s_ac = np.where(F[:, 0] < F[:, 2], 1.0, -1.0)
-    out = (s_ab[None, :, None] * cols[e_ab].T[:, :, None] * g[None, :, 1]
-           + s_ac[None, :, None] * cols[e_ac].T[:, :, None] * g[None, :, 2])
+    out = local_potential_operator(sc, V, F) @ cols                    # (3m, c)
+    out = out.T.reshape(cols.shape[1], len(F), 3)
     return out[0] if omega.ndim == 1 else out

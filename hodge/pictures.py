@@ -15,16 +15,18 @@ _MIN_ASPECT = 1e-9
 
 
 def plot_parts(V, F, parts: dict, path, *, title: str = "", max_arrows: int = 350,
-               elev: float = 50.0, azim: float = -60.0) -> str:
+               elev: float = 50.0, azim: float = -60.0, boundary_edges=None) -> str:
     """Write a PNG with one 3D panel per entry of ``parts`` (name -> ``(m, 3)`` face field).
 
-    Returns the path written. Uses the Agg backend (no display needed).
+    ``boundary_edges`` (``(k, 2)`` vertex pairs), when given, are drawn as black lines (the
+    boundary loops of an open surface). Returns the path written. Uses the Agg backend (no
+    display needed).
     """
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
 
     V = np.asarray(V, dtype=float)
     F = np.asarray(F)
@@ -45,6 +47,9 @@ def plot_parts(V, F, parts: dict, path, *, title: str = "", max_arrows: int = 35
         coll = Poly3DCollection(tri, facecolors=cmap(mags[name] / vmax), edgecolor="none",
                                 alpha=0.9, zorder=1)
         ax.add_collection3d(coll)
+        if boundary_edges is not None and len(boundary_edges):
+            ax.add_collection3d(Line3DCollection(V[np.asarray(boundary_edges)], colors="black",
+                                                 linewidths=1.6, zorder=3))
         p = np.asarray(p, dtype=float)[pick]
         scale = 0.08 * extent / (np.percentile(np.linalg.norm(p, axis=1), 95) or 1.0)
         c = cent[pick]

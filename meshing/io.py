@@ -229,7 +229,7 @@ def _check_mesh(V, S, name: str = "S", widths=(3, 4)) -> tuple[np.ndarray, np.nd
     return Vc, Sc
 
 
-def write_mesh(path, V, S, *, cell_data: dict | None = None) -> None:
+def write_mesh(path, V, S, *, cell_data: dict | None = None, lines=None) -> None:
     """Write a triangle or tet mesh (and optional per-cell arrays) with meshio or libigl.
 
     Parameters
@@ -242,6 +242,10 @@ def write_mesh(path, V, S, *, cell_data: dict | None = None) -> None:
         name -> real, finite ``(m,)`` or ``(m, c)`` array (written with its dtype). ``.vtu``,
         ``.vtk`` and ``.msh`` keep any number of them (``.vtu`` for ParaView); ``.mesh`` keeps
         exactly one integer ``(m,)`` array.
+    lines : (k, 2) int array, optional
+        Extra line cells (e.g. the boundary loops of an open surface), written as a second
+        cell block of a ``.vtu``/``.vtk`` file, with the cell data ``line`` = 1 on them and 0
+        on the triangles or tets (the other cell data are 0 on the lines).
 
     Raises
     ------
@@ -263,6 +267,11 @@ def write_mesh(path, V, S, *, cell_data: dict | None = None) -> None:
         as_field(arr, f"cell_data[{key!r}]", len(Sc), arr.shape[1] if arr.ndim == 2 else None,
                  what="cell")
         data[key] = [arr]
+    L = None
+    if lines is not None:
+        Vc, L = _check_mesh(Vc, lines, "lines", (2,))
+        if ext not in (".vtu", ".vtk"):
+            raise ValueError(f"line cells need .vtu or .vtk, got {ext!r}")
     if ext in TRIANGLE_FORMATS and Sc.shape[1] == 3 and not data:
         import igl
 
@@ -279,8 +288,14 @@ def write_mesh(path, V, S, *, cell_data: dict | None = None) -> None:
     import meshio
 
     kind = {3: "triangle", 4: "tetra"}[Sc.shape[1]]
+    cells = [(kind, Sc)]
+    if L is not None:
+        cells.append(("line", L))
+        data = {k: [v[0], np.zeros((len(L),) + v[0].shape[1:], dtype=v[0].dtype)]
+                for k, v in data.items()}
+        data["line"] = [np.zeros(len(Sc)), np.ones(len(L))]
     with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
-        meshio.write(os.fspath(path), meshio.Mesh(Vc, [(kind, Sc)], cell_data=data),
+        meshio.write(os.fspath(path), meshio.Mesh(Vc, cells, cell_data=data),
                      file_format=_MESHIO_WRITE[ext])
 
 

@@ -127,9 +127,13 @@ def _version(dist: str) -> str:
 
 
 def _face_keys(F: np.ndarray, n: int) -> np.ndarray:
-    """One int key per face for its vertex set (orientation and rotation ignored)."""
-    S = np.sort(F, axis=1)
-    return (S[:, 0] * n + S[:, 1]) * n + S[:, 2]
+    """One key per face for its vertex set (orientation and rotation ignored), comparable
+    between arrays with the same ``n`` (an upper bound of the vertex labels): an int64 while
+    ``n**3`` fits in one, else the sorted row as a 24-byte void scalar."""
+    S = np.sort(np.asarray(F, dtype=np.int64), axis=1)
+    if n < 2 ** 21:
+        return (S[:, 0] * n + S[:, 1]) * n + S[:, 2]
+    return np.ascontiguousarray(S).view(np.dtype((np.void, 24))).ravel()
 
 
 def _edges(F: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
@@ -267,9 +271,13 @@ def _split_pinches(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray
     if bad.size == 0:
         return V, F, 0
     flat = F.ravel().copy()
+    by_vertex = np.argsort(flat, kind="stable")
+    ranked = flat[by_vertex]
+    lo = np.searchsorted(ranked, bad, side="left")
+    hi = np.searchsorted(ranked, bad, side="right")
     extra = []
-    for v in bad:
-        corners = np.nonzero(flat == v)[0]
+    for v, a, b in zip(bad.tolist(), lo.tolist(), hi.tolist(), strict=True):
+        corners = by_vertex[a:b]
         fans, size = np.unique(lab[corners], return_counts=True)
         keep = fans[np.argmax(size)]
         for fan in fans:
@@ -301,6 +309,39 @@ def _orient(F: np.ndarray, vote: np.ndarray | None = None) -> tuple[np.ndarray, 
     return out, flip
 
 
+def _match_vertices(Vc: np.ndarray, Vf: np.ndarray) -> np.ndarray:
+    """Index of every row of ``Vf`` (MeshFix's vertices after filling) in ``Vc`` (the loaded
+    ones), new vertices numbered ``len(Vc), len(Vc) + 1, ...`` in their order in ``Vf``.
+
+    MeshFix keeps the loaded vertices in their order and puts the new ones before or after
+    them (its vertex list is a linked list), so the loaded rows are matched as a subsequence
+    of ``Vf`` by exact coordinates; coincident loaded vertices (pinch copies) are told apart
+    by their order.
+    """
+    k, kf = len(Vc), len(Vf)
+    back = np.empty(kf, dtype=np.int64)
+    if kf >= k and np.array_equal(Vf[:k], Vc):            # new vertices appended
+        back[:k] = np.arange(k)
+        back[k:] = k + np.arange(kf - k)
+        return back
+    if kf >= k and np.array_equal(Vf[kf - k:], Vc):       # new vertices prepended
+        back[kf - k:] = np.arange(k)
+        back[:kf - k] = k + np.arange(kf - k)
+        return back
+    i = n_new = 0
+    for j, row in enumerate(Vf):
+        if i < k and np.array_equal(row, Vc[i]):
+            back[j] = i
+            i += 1
+        else:
+            back[j] = k + n_new
+            n_new += 1
+    if i != k:
+        raise RuntimeError(f"MeshFix's vertices could not be matched to the {k} loaded ones "
+                           f"(only {i} were found in order); fill the holes another way")
+    return back
+
+
 def _fill_with_meshfix(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Fill every hole of a manifold oriented ``(V, F)`` with MeshFix.
 
@@ -316,28 +357,19 @@ def _fill_with_meshfix(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.nda
     remap[used] = np.arange(len(used))
     Vc = np.ascontiguousarray(V[used], dtype=np.float64)
     Fc = np.ascontiguousarray(remap[F], dtype=np.int32)
+    # MeshFix's quiet flag is process-wide (a static of its C++ mesh class): it is left as the
+    # caller set it and the progress lines go to the temporary file of _quiet_fds instead
     with _quiet_fds():
         mesh = pymeshfix.PyTMesh()
-        mesh.set_quiet(1)
         mesh.load_array(Vc, Fc)
         mesh.fill_small_boundaries(0, True)
         Vf, Ff = mesh.return_arrays()
     Vf = np.asarray(Vf, dtype=np.float64)
     Ff = np.asarray(Ff, dtype=np.int64)
-    # MeshFix keeps the loaded vertices first, in order, and appends the new ones; fall back
-    # to matching coordinates if a version does otherwise
+    back = _match_vertices(Vc, Vf)
     k = len(Vc)
-    if len(Vf) >= k and np.array_equal(Vf[:k], Vc):
-        back = np.arange(len(Vf))
-    else:
-        lookup = {tuple(p): i for i, p in enumerate(Vc.tolist())}
-        if len(lookup) != k:
-            raise TopologyError("MeshFix reordered the vertices and the mesh has coincident "
-                                "vertices, so they cannot be matched back; merge them first")
-        back = np.array([lookup.get(tuple(p), -1) for p in Vf.tolist()], dtype=np.int64)
-        new = back < 0
-        back[new] = k + np.arange(int(new.sum()))
-        Vf = np.concatenate([Vc, Vf[new]])
+    new = back >= k
+    Vf = np.concatenate([Vc, Vf[new]])             # new vertices numbered in Vf's order
     Ff = back[Ff]
     # to the caller's vertex numbering: old vertices by `used`, new ones after len(V)
     to_caller = np.concatenate([used, len(V) + np.arange(len(Vf) - k)])
@@ -369,7 +401,8 @@ def repair_mesh(V, F, *, fill_holes: bool = False, keep_components="all"):
 
     1. **Degenerate faces** are dropped: a repeated vertex index, or zero area (twice the
        area at most :data:`DEGENERATE_TOL` times the squared longest edge: collinear or
-       coincident corners).
+       coincident corners). One inside a surface leaves a slit, counted as a hole (closed
+       with ``fill_holes=True``); edges are not collapsed.
     2. **Duplicate faces** (the same three vertices, in any order or orientation) are
        dropped, keeping the first.
     3. **Non-manifold edges** (fins: an edge in three or more faces) and **non-manifold
@@ -382,9 +415,9 @@ def repair_mesh(V, F, *, fill_holes: bool = False, keep_components="all"):
        elsewhere) is split instead: each fan but the largest gets a copy of the vertex.
     4. **Components**: ``keep_components`` keeps all of them, the largest, or the ``k``
        largest (by number of faces).
-    5. **Orientation**: the faces are oriented consistently (:meth:`dec.SimplicialComplex
-       .orient`), in each component keeping the orientation of the majority of its faces
-       (a consistent input keeps its faces untouched).
+    5. **Orientation**: the faces are oriented consistently
+       (:meth:`dec.SimplicialComplex.orient`), in each component keeping the orientation of
+       the majority of its faces (a consistent input keeps its faces untouched).
     6. **Holes**, only with ``fill_holes=True``: every boundary loop is triangulated by
        MeshFix (``pymeshfix.PyTMesh.fill_small_boundaries`` with refinement and fairing:
        new vertices may be added inside the patches). A loop MeshFix cannot fill (e.g. the
@@ -471,12 +504,10 @@ def repair_mesh(V, F, *, fill_holes: bool = False, keep_components="all"):
     betti_before = _betti(Fr[_first_unique(_face_keys(Fr, n))])
 
     # 1-2: degenerate and duplicate faces
-    idx = np.arange(len(F0))                       # input row of every face still in play
     deg = _degenerate(V0, F0)
-    idx = idx[~deg]
-    dup = ~_first_unique(_face_keys(F0[idx], n))
-    idx = idx[~dup]
-    F1 = F0[idx]
+    F1 = F0[~deg]
+    dup = ~_first_unique(_face_keys(F1, n))
+    F1 = F1[~dup]
 
     # 3: fins and bow-ties
     nm_edges = nm_verts = nm_removed = 0
@@ -492,7 +523,7 @@ def repair_mesh(V, F, *, fill_holes: bool = False, keep_components="all"):
         if nm_edges or nm_verts:
             keep_f = _keep_manifold_patches(F1, n)
             nm_removed = int((~keep_f).sum())
-            idx, F1 = idx[keep_f], F1[keep_f]
+            F1 = F1[keep_f]
     if len(F1) == 0:
         raise ValueError(f"nothing is left of the mesh: of its {len(F0)} faces "
                          f"{int(deg.sum())} are degenerate and {int(dup.sum())} duplicates")
@@ -511,7 +542,7 @@ def repair_mesh(V, F, *, fill_holes: bool = False, keep_components="all"):
             mask = np.isin(comp, best)
             comp_removed = ncomp - k
             comp_faces_removed = int((~mask).sum())
-            idx, F1 = idx[mask], F1[mask]
+            F1 = F1[mask]
 
     # 5: orientation
     sc = SimplicialComplex(F1)
@@ -529,7 +560,7 @@ def repair_mesh(V, F, *, fill_holes: bool = False, keep_components="all"):
         libs.append(f"pymeshfix {_version('pymeshfix')}")
         V1, F2 = _fill_with_meshfix(V1, F1)
         kept_old = np.isin(_face_keys(F1, len(V1)), _face_keys(F2, len(V1)))
-        idx, n_orig = idx[kept_old], int(kept_old.sum())
+        n_orig = int(kept_old.sum())
         if len(F2) > n_orig:   # MeshFix's orientation of the new faces, made ours
             F2, _ = _orient(F2, vote=np.arange(len(F2)) < n_orig)
         F1 = F2

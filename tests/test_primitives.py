@@ -400,7 +400,8 @@ def test_all_names():
     assert sorted(P.__all__) == sorted([
         "icosphere", "torus", "genus_surface", "kuhn_grid", "tet_ball", "thick_torus",
         "solid_torus", "moebius_strip", "klein_bottle", "projective_plane", "two_triangles",
-        "single_triangle", "single_tet"])
+        "single_triangle", "single_tet", "disk", "annulus", "cylinder", "pair_of_pants",
+        "holed_torus", "holed_genus_surface"])
     for name in P.__all__:
         f = getattr(P, name)
         assert "Examples" in f.__doc__ and "Returns" in f.__doc__
@@ -466,3 +467,367 @@ def test_staggered_torus_is_acute_and_outward():
         assert np.einsum("ij,ij->i", a, np.cross(b, c)).sum() > 0          # outward
         for p, q, r in ((a, b, c), (b, c, a), (c, a, b)):                   # all angles acute
             assert (np.einsum("ij,ij->i", q - p, r - p) > 0).all()
+
+
+# --------------------------------------------------------------------------- open surfaces
+
+# name: (maker, genus g, number of boundary loops b)
+OPEN_SURFACES = {
+    "disk-default": (P.disk, 0, 1),
+    "disk-1": (lambda: P.disk(1), 0, 1),
+    "disk-3-sectors": (lambda: P.disk(4, n_sectors=3), 0, 1),
+    "disk-8-sectors": (lambda: P.disk(5, n_sectors=8, radius=2.5), 0, 1),
+    "annulus-default": (P.annulus, 0, 2),
+    "annulus-1-ring": (lambda: P.annulus(n_radial=1), 0, 2),
+    "annulus-plain": (lambda: P.annulus(0.5, 3.0, n_radial=5, staggered=False), 0, 2),
+    "annulus-3": (lambda: P.annulus(n_radial=1, n_angular=3, staggered=False), 0, 2),
+    "annulus-given-n": (lambda: P.annulus(n_radial=3, n_angular=40), 0, 2),
+    "cylinder-default": (P.cylinder, 0, 2),
+    "cylinder-3x1": (lambda: P.cylinder(n_angular=3, n_height=1), 0, 2),
+    "cylinder-short": (lambda: P.cylinder(2.0, 0.5, n_angular=30, n_height=2), 0, 2),
+    "pants-default": (P.pair_of_pants, 0, 3),
+    "pants-coarse": (lambda: P.pair_of_pants(2), 0, 3),
+    "pants-fine": (lambda: P.pair_of_pants(4, radius=2.0, hole_radius=0.6), 0, 3),
+    "holed-torus-1": (P.holed_torus, 1, 1),
+    "holed-torus-2": (lambda: P.holed_torus(2), 1, 2),
+    "holed-torus-3-staggered": (
+        lambda: P.holed_torus(3, n_major=32, n_minor=16, staggered=True), 1, 3),
+    "holed-torus-5-coarse": (lambda: P.holed_torus(5, n_major=12, n_minor=6), 1, 5),
+    "holed-genus-default": (P.holed_genus_surface, 2, 3),
+    "holed-genus-0-1": (lambda: P.holed_genus_surface(0, 1), 0, 1),
+    "holed-genus-1-4": (lambda: P.holed_genus_surface(1, 4), 1, 4),
+    "holed-genus-3-2-res3": (lambda: P.holed_genus_surface(3, 2, resolution=3), 3, 2),
+    "holed-genus-2-6-res1": (lambda: P.holed_genus_surface(2, 6, resolution=1), 2, 6),
+}
+
+
+def boundary_vertices(F):
+    E, counts = edges_of(F)
+    return np.unique(E[counts == 1])
+
+
+def angles_deg(V, F):
+    p = V[F]
+    out = []
+    for a, b, c in ((0, 1, 2), (1, 2, 0), (2, 0, 1)):
+        u, w = p[:, b] - p[:, a], p[:, c] - p[:, a]
+        cos = np.einsum("ij,ij->i", u, w) / (np.linalg.norm(u, axis=1) * np.linalg.norm(w, axis=1))
+        out.append(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
+    return np.stack(out, axis=1)
+
+
+def normals(V, F):
+    p = V[F]
+    return np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+
+
+def max_edge(V, F):
+    E, _ = edges_of(F)
+    return np.linalg.norm(V[E[:, 0]] - V[E[:, 1]], axis=1).max()
+
+
+@pytest.mark.parametrize("name", sorted(OPEN_SURFACES))
+def test_open_surface_topology(name):
+    from dec import SimplicialComplex
+
+    make, g, b = OPEN_SURFACES[name]
+    V, F = make()
+    check_arrays(V, F, 3)
+    sc = SimplicialComplex(F, points=V)
+    assert sc.is_manifold
+    assert sc.is_orientable
+    assert sc.is_consistently_oriented()
+    assert not sc.is_closed
+    assert sc.n_boundary_components() == b
+    assert sc.betti_numbers() == [1, 2 * g + b - 1, 0]
+    assert sc.betti_numbers(3) == [1, 2 * g + b - 1, 0]
+    assert sc.euler_characteristic() == 2 - 2 * g - b == euler_surface(V, F)
+    a = tri_areas(V, F)
+    assert a.min() >= 1e-3 * a.mean()
+    # every boundary vertex on exactly 2 boundary edges: the loops are simple
+    E, counts = edges_of(F)
+    deg = np.bincount(E[counts == 1].ravel(), minlength=len(V))
+    assert set(np.unique(deg)) <= {0, 2}
+
+
+def test_open_surfaces_docstrings_state_topology():
+    for f in (P.disk, P.annulus, P.cylinder, P.pair_of_pants, P.holed_torus,
+              P.holed_genus_surface):
+        doc = f.__doc__
+        assert "Examples" in doc and "Returns" in doc and "Raises" in doc
+        assert "Genus" in doc and "boundary loop" in doc and "2g + b - 1" in doc
+
+
+@pytest.mark.parametrize("i", range(6))
+def test_open_surfaces_fresh_arrays(i):
+    make = [P.disk, P.annulus, P.cylinder, P.pair_of_pants, P.holed_torus,
+            P.holed_genus_surface][i]
+    V1, F1 = make()
+    V2, F2 = make()
+    assert not np.shares_memory(V1, V2) and not np.shares_memory(F1, F2)
+    V1[:] = np.nan
+    F1[:] = -1
+    V3, F3 = make()
+    np.testing.assert_array_equal(V2, V3)
+    np.testing.assert_array_equal(F2, F3)
+
+
+# --------------------------------------------------------------------------- disk
+
+
+@pytest.mark.parametrize(("n", "s", "radius"), [(8, None, 1.0), (1, None, 1.0), (20, None, 2.0),
+                                                 (3, 3, 0.5), (5, 8, 1.0)])
+def test_disk_geometry(n, s, radius):
+    V, F = P.disk(n, n_sectors=s, radius=radius)
+    k = 6 if s is None else s
+    assert V.shape == (1 + k * n * (n + 1) // 2, 3) and F.shape == (k * n * n, 3)
+    assert (V[:, 2] == 0).all()
+    np.testing.assert_array_equal(V[0], [0.0, 0.0, 0.0])
+    nz = normals(V, F)[:, 2]
+    assert (nz > 0).all()                                            # counter-clockwise, +z
+    assert tri_areas(V, F).sum() == pytest.approx(
+        0.5 * k * n * n * (radius / n) ** 2 * np.sin(2 * np.pi / (k * n)) * n, rel=0.05)
+    rad = np.hypot(V[:, 0], V[:, 1])
+    Bv = boundary_vertices(F)
+    assert len(Bv) == k * n
+    np.testing.assert_allclose(rad[Bv], radius, rtol=0, atol=1e-14)
+    assert rad.max() <= radius * (1 + 1e-15)
+    # the rings are at radius * j / n
+    np.testing.assert_allclose(np.round(rad * n / radius), rad * n / radius, atol=1e-12)
+    if s is None:  # the hexagonal pattern: no sliver
+        assert angles_deg(V, F).min() > 40.0 and angles_deg(V, F).max() < 90.0
+
+
+def test_disk_area_converges():
+    areas = [tri_areas(*P.disk(n)).sum() for n in (4, 8, 16)]
+    err = np.pi - np.array(areas)
+    assert (err > 0).all()
+    assert err[1] < 0.3 * err[0] and err[2] < 0.3 * err[1]     # O(h^2)
+
+
+# --------------------------------------------------------------------------- annulus
+
+
+@pytest.mark.parametrize("kw", [{}, {"r_in": 0.5, "r_out": 1.5, "n_radial": 5},
+                                {"r_in": 0.3, "r_out": 3.7, "n_radial": 7, "staggered": False},
+                                {"n_radial": 3, "n_angular": 40}])
+def test_annulus_boundary_on_circles(kw):
+    V, F = P.annulus(**kw)
+    r_in, r_out = kw.get("r_in", 1.0), kw.get("r_out", 2.0)
+    n_r = kw.get("n_radial", 8)
+    n_a = kw.get("n_angular", round(np.pi * (r_in + r_out) * n_r / (r_out - r_in)))
+    assert V.shape == ((n_r + 1) * n_a, 3) and F.shape == (2 * n_r * n_a, 3)
+    assert (V[:, 2] == 0).all()
+    assert (normals(V, F)[:, 2] > 0).all()                           # oriented +z
+    rad = np.hypot(V[:, 0], V[:, 1])
+    Bv = boundary_vertices(F)
+    on_in = np.abs(rad[Bv] - r_in) <= 1e-14
+    on_out = np.abs(rad[Bv] - r_out) <= 1e-14
+    assert (on_in | on_out).all()
+    assert on_in.sum() == n_a and on_out.sum() == n_a
+    inner = np.setdiff1d(np.arange(len(V)), Bv)
+    assert (rad[inner] > r_in + 0.5 * (r_out - r_in) / n_r).all()
+    assert (rad[inner] < r_out - 0.5 * (r_out - r_in) / n_r).all()
+    assert tri_areas(V, F).sum() == pytest.approx(np.pi * (r_out**2 - r_in**2), rel=0.01)
+
+
+@pytest.mark.parametrize(("r_in", "r_out"), [(1.0, 2.0), (0.5, 1.5), (1.0, 4.0)])
+def test_annulus_refinement_halves_h(r_in, r_out):
+    h = [max_edge(*P.annulus(r_in, r_out, n_radial=n)) for n in (4, 8, 16, 32)]
+    ratios = np.array(h[:-1]) / np.array(h[1:])
+    assert (np.abs(ratios - 2.0) <= 0.2).all(), ratios
+    # near-square cells: the longest edge is close to the ring spacing
+    assert h[-1] < 1.6 * (r_out - r_in) / 32
+
+
+@pytest.mark.parametrize("n_radial", [4, 8, 16])
+def test_annulus_staggered_is_acute(n_radial):
+    from dec import SimplicialComplex
+    from dec.metric import non_positive_star_entries
+
+    V, F = P.annulus(n_radial=n_radial)
+    assert angles_deg(V, F).max() < 85.0 and angles_deg(V, F).min() > 30.0
+    sc = SimplicialComplex(F, points=V)
+    assert non_positive_star_entries(sc, "circumcentric") == {0: 0, 1: 0, 2: 0}
+    # the unshifted grid has nearly right angles, with zero or negative cotan weights
+    V0, F0 = P.annulus(n_radial=n_radial, staggered=False)
+    assert angles_deg(V0, F0).max() > 89.0
+    assert non_positive_star_entries(SimplicialComplex(F0, points=V0), "circumcentric")[1] > 0
+
+
+# --------------------------------------------------------------------------- cylinder
+
+
+@pytest.mark.parametrize("kw", [{}, {"radius": 2.0, "height": 0.5, "n_angular": 30,
+                                     "n_height": 2}, {"n_angular": 3, "n_height": 1}])
+def test_cylinder_geometry(kw):
+    V, F = P.cylinder(**kw)
+    radius, height = kw.get("radius", 1.0), kw.get("height", 2.0)
+    na, nh = kw.get("n_angular", 24), kw.get("n_height", 8)
+    assert V.shape == ((nh + 1) * na, 3) and F.shape == (2 * nh * na, 3)
+    np.testing.assert_allclose(np.hypot(V[:, 0], V[:, 1]), radius, rtol=1e-15)
+    assert V[:, 2].min() == 0.0 and V[:, 2].max() == height
+    Bv = boundary_vertices(F)
+    assert np.isin(V[Bv, 2], [0.0, height]).all() and len(Bv) == 2 * na
+    c = V[F].mean(axis=1)
+    c[:, 2] = 0.0
+    assert (np.einsum("ij,ij->i", normals(V, F), c) > 0).all()      # away from the axis
+    if not kw:
+        assert angles_deg(V, F).max() < 70.0
+
+
+# --------------------------------------------------------------------------- holes
+
+
+def original_rows(V, F, V0, F0):
+    """F re-expressed in the vertex numbering of (V0, F0); checks V is a subset of V0."""
+    index = {tuple(p): i for i, p in enumerate(V0)}
+    m = np.array([index[tuple(p)] for p in V])
+    return m[F]
+
+
+def same_oriented_rows(G, F0):
+    """Every row of G is a row of F0 up to a cyclic shift (same orientation)."""
+    rot = np.concatenate([F0, F0[:, [1, 2, 0]], F0[:, [2, 0, 1]]])
+    keys = {tuple(r) for r in rot}
+    return all(tuple(r) in keys for r in G)
+
+
+@pytest.mark.parametrize(("make", "base"), [
+    (P.pair_of_pants, lambda: P.icosphere(3)),
+    (lambda: P.holed_torus(3, R=2.0, r=0.5, n_major=40, n_minor=10),
+     lambda: P.torus(R=2.0, r=0.5, n_major=40, n_minor=10)),
+    (lambda: P.holed_genus_surface(2, 4), lambda: P.genus_surface(2)),
+])
+def test_holes_keep_the_base_mesh(make, base):
+    V, F = make()
+    V0, F0 = base()
+    G = original_rows(V, F, V0, F0)
+    assert same_oriented_rows(G, F0)                                  # orientation kept
+    assert len(F) < len(F0)
+    # only triangles were removed: every surviving vertex of a removed triangle is on a hole
+    kept = {tuple(sorted(r)) for r in G}
+    removed = np.array([r for r in F0 if tuple(sorted(r)) not in kept])
+    assert len(removed) == len(F0) - len(F)
+    survivors = np.intersect1d(np.unique(removed), np.unique(G))
+    assert len(survivors) > 0
+    assert np.array_equal(np.sort(boundary_vertices(G)), survivors)
+
+
+def test_pair_of_pants_outward_and_round_holes():
+    V, F = P.pair_of_pants(4, radius=2.0)
+    np.testing.assert_allclose(np.linalg.norm(V, axis=1), 2.0)
+    assert (np.einsum("ij,ij->i", normals(V, F), V[F].mean(axis=1)) > 0).all()
+    # each loop near its own centre, at about the hole radius (1.0) from it
+    a = 2 * np.pi * np.arange(3) / 3
+    C = 2.0 * np.stack([np.cos(a), np.sin(a), np.zeros(3)], axis=1)
+    Bv = boundary_vertices(F)
+    d = np.linalg.norm(V[Bv][:, None] - C[None], axis=2)
+    assert np.bincount(d.argmin(axis=1), minlength=3).min() > 10
+    assert (d.min(axis=1) > 0.85).all() and (d.min(axis=1) < 1.25).all()
+
+
+def test_holed_torus_outward():
+    R, r = 1.0, 0.4
+    V, F = P.holed_torus(4)
+    c = V[F].mean(axis=1)
+    core = R * c[:, :2] / np.linalg.norm(c[:, :2], axis=1, keepdims=True)
+    out = c - np.concatenate([core, np.zeros((len(c), 1))], axis=1)
+    assert (np.einsum("ij,ij->i", normals(V, F), out) > 0).all()
+    np.testing.assert_allclose(np.hypot(np.hypot(V[:, 0], V[:, 1]) - R, V[:, 2]), r)
+
+
+def fan_mesh():
+    """A planar mesh whose interior vertex 0 becomes a bow-tie when the two small triangles
+    (0, 1, 2) and (0, 4, 5) are removed: fan of 6 around 0 inside a ring of 6 outer points."""
+    ang = np.pi / 3 * np.arange(6)
+    rad = np.array([0.3, 0.3, 1.0, 0.3, 0.3, 1.0])
+    inner = np.stack([rad * np.cos(ang), rad * np.sin(ang), np.zeros(6)], axis=1)
+    outer = 2.5 * np.stack([np.cos(ang + np.pi / 6), np.sin(ang + np.pi / 6), np.zeros(6)], 1)
+    V = np.concatenate([[[0.0, 0.0, 0.0]], inner, outer])
+    k = np.arange(6)
+    p, p1, q, q1 = 1 + k, 1 + (k + 1) % 6, 7 + k, 7 + (k + 1) % 6
+    F = np.concatenate([np.stack([np.zeros(6, int), p, p1], 1), np.stack([p, q, p1], 1),
+                        np.stack([p1, q, q1], 1)]).astype(np.int64)
+    return V, F
+
+
+def test_cut_holes_repairs_bow_tie():
+    from dec import SimplicialComplex
+
+    V, F = fan_mesh()
+    assert (normals(V, F)[:, 2] > 0).all()
+    assert SimplicialComplex(F, points=V).is_manifold
+    c = np.array([[0.0, 0.0, 0.0]])
+    near = np.linalg.norm(V[F].mean(axis=1), axis=1) < 0.25
+    assert near.sum() == 2                                           # (0,1,2) and (0,4,5)
+    bow = SimplicialComplex(F[~near], points=V)
+    assert not bow.is_manifold                                       # vertex 0 is pinched
+    W, G = P._cut_holes(V, F, c, 0.25)
+    assert len(G) == len(F) - 4      # and one of the 2 remaining fans at vertex 0 (2 each)
+    sc = SimplicialComplex(G, points=W)
+    assert sc.is_manifold and sc.is_consistently_oriented()
+    assert sc.n_boundary_components() == 2 and sc.betti_numbers() == [1, 1, 0]
+    np.testing.assert_array_equal(W, V)                              # every vertex kept
+    assert same_oriented_rows(G, F)
+
+
+def test_cut_holes_errors():
+    V, F = P.icosphere(2)
+    with pytest.raises(ValueError, match="removes no triangle"):
+        P._cut_holes(V, F, [[1.0, 0.0, 0.0]], 0.01)
+    with pytest.raises(ValueError, match="overlap"):
+        P._cut_holes(V, F, [[1.0, 0.0, 0.0], [0.9, 0.1, 0.0]], 0.3)
+    with pytest.raises(ValueError, match="whole surface"):
+        P._cut_holes(V, F, [[0.0, 0.0, 0.0]], 1.5)
+    with pytest.raises(ValueError, match=r"pieces|disc"):
+        P._cut_holes(V, F, [[0.0, 0.0, 1.0], [0.0, 0.0, -1.0]], 1.35)
+    # a ball twice the tube radius cuts the torus tube in two: not a disc
+    Vt, Ft = P.torus()
+    with pytest.raises(ValueError, match=r"disc|pieces"):
+        P._cut_holes(Vt, Ft, [[1.4, 0.0, 0.0]], 0.85)
+
+
+# --------------------------------------------------------------------------- bad arguments
+
+
+@pytest.mark.parametrize(("call", "match"), [
+    (lambda: P.disk(0), "n_rings"),
+    (lambda: P.disk(1.5), "n_rings"),
+    (lambda: P.disk(n_sectors=2), "n_sectors"),
+    (lambda: P.disk(radius=0.0), "radius"),
+    (lambda: P.disk(radius=np.inf), "radius"),
+    (lambda: P.annulus(r_in=0.0), "r_in"),
+    (lambda: P.annulus(r_in=2.0, r_out=1.0), "r_in < r_out"),
+    (lambda: P.annulus(r_in=1.0, r_out=1.0), "r_in < r_out"),
+    (lambda: P.annulus(r_out=np.nan), "r_out"),
+    (lambda: P.annulus(n_radial=0), "n_radial"),
+    (lambda: P.annulus(n_angular=2), "n_angular"),
+    (lambda: P.annulus(n_radial=True), "n_radial"),
+    (lambda: P.annulus(n_radial=1, n_angular=3), "too coarse"),
+    (lambda: P.cylinder(radius=-1.0), "radius"),
+    (lambda: P.cylinder(height=0.0), "height"),
+    (lambda: P.cylinder(n_angular=2), "n_angular"),
+    (lambda: P.cylinder(n_height=0), "n_height"),
+    (lambda: P.pair_of_pants(0), "subdivisions"),
+    (lambda: P.pair_of_pants(radius=0.0), "radius"),
+    (lambda: P.pair_of_pants(hole_radius=-0.1), "hole_radius"),
+    (lambda: P.pair_of_pants(1, hole_radius=0.2), "removes no triangle"),
+    (lambda: P.pair_of_pants(hole_radius=0.95), "disc|pieces|overlap"),
+    (lambda: P.holed_torus(0), "holes"),
+    (lambda: P.holed_torus(hole_radius=0.0), "hole_radius"),
+    (lambda: P.holed_torus(R=0.3), "R > r"),
+    (lambda: P.holed_torus(n_major=2), "n_major"),
+    (lambda: P.holed_torus(hole_radius=0.05), "removes no triangle"),
+    (lambda: P.holed_torus(hole_radius=0.85), "disc|pieces"),
+    (lambda: P.holed_torus(12), "overlap|disc"),
+    (lambda: P.holed_genus_surface(-1), "g must"),
+    (lambda: P.holed_genus_surface(1, 0), "holes"),
+    (lambda: P.holed_genus_surface(0, 3), "holes must be <= 2"),
+    (lambda: P.holed_genus_surface(2, 3, resolution=0), "resolution"),
+    (lambda: P.holed_genus_surface(2, 3, hole_radius=0.1), "removes no triangle"),
+    (lambda: P.holed_genus_surface(2, 3, hole_radius=1.2), "overlap|disc|pieces"),
+])
+def test_open_surface_bad_arguments(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()

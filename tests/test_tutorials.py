@@ -22,6 +22,8 @@ EXPECTED = {
     "t04_explicit_torus.py": "RESULT t04: harmonic dim 2 = 2g, parts recovered",
     "t05_implicit_wireframe.py": "RESULT t05: harmonic dim 6 = 2g, spectral gap",
     "t06_harmonic_completion.py": "RESULT t06: one vector determines the harmonic field",
+    "t07_open_surfaces.py": "RESULT t07: annulus e_theta/r and e_r/r at rate 1, holed torus "
+                            "b1 = 3 both ways",
 }
 
 
