@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 
@@ -294,6 +295,53 @@ def cmd_decompose(args) -> int:
 SHAPES = ("sphere", "torus", "genus2", "wireframe")
 
 
+def cmd_repair(args) -> int:
+    """``hodge repair IN OUT``: a defective triangle mesh made manifold and oriented."""
+    from pathlib import Path
+
+    from meshing.io import read_mesh, write_mesh
+    from meshing.repair import repair_mesh
+
+    src, dst = Path(args.mesh), Path(args.out)
+    if dst.exists() and (dst.resolve() == src.resolve() or (src.exists()
+                         and os.path.samefile(src, dst))):
+        raise ValueError(f"{dst} is the input mesh; give another output path (the input is "
+                         "never overwritten)")
+    if dst.exists() and not args.force:
+        raise ValueError(f"{dst} exists; pass --force to replace it")
+    _stage(f"reading {src}")
+    V, F, _ = read_mesh(src)
+    if F.shape[1] != 3:
+        raise ValueError(f"{src} is a tet mesh; hodge repair works on triangle meshes")
+    _stage(f"repairing {len(F)} faces (degenerate/duplicate faces, fins, bow-ties, "
+           f"orientation{', hole filling' if args.fill_holes else ''})")
+    V2, F2, report = repair_mesh(V, F, fill_holes=args.fill_holes)
+    write_mesh(dst, V2, F2)
+    report.update({"input": str(src), "output": str(dst)})
+    if args.json:
+        _print_json(report)
+        return 0
+    rows = {
+        "faces in / out": f"{report['faces_in']} / {report['faces_out']}",
+        "faces removed / added": f"{report['faces_removed']} / {report['faces_added']}",
+        "degenerate / duplicate faces removed":
+            f"{report['degenerate_removed']} / {report['duplicates_removed']}",
+        "non-manifold edges / vertices before":
+            f"{report['nonmanifold_edges_before']} / {report['nonmanifold_vertices_before']}",
+        "faces flipped (orientation)": report["faces_flipped"],
+        "holes before / filled / after":
+            f"{report['holes_before']} / {report['holes_filled']} / {report['holes_after']}",
+        "Betti numbers before / after": f"{report['betti_before']} / {report['betti_after']}",
+        "manifold / orientable after":
+            f"{'yes' if report['manifold_after'] else 'no'} / "
+            f"{'yes' if report['orientable_after'] else 'no'}",
+        "library": report["library"],
+    }
+    _print_table(f"repair of {src}", rows)
+    print(f"  wrote {dst}")
+    return 0
+
+
 def _implicit_field(dcp, kind: str, seed: int):
     """A built-in tet field on the band of an :class:`hodge.ImplicitDecomposer` (``random``
     is an ambient field, normal part included)."""
@@ -489,6 +537,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
     _add_quiet(p)
     p.set_defaults(func=cmd_implicit)
+    p = sub.add_parser("repair", help="make a defective triangle mesh manifold and oriented",
+                       description="Remove degenerate and duplicate faces, fins (edges with "
+                                   "3+ faces) and bow-ties (vertices with 2+ fans), orient "
+                                   "consistently, optionally fill holes (MeshFix), and write "
+                                   "the result; prints what changed and the Betti numbers "
+                                   "before and after. The input is never overwritten.")
+    p.add_argument("mesh", help="input triangle mesh")
+    p.add_argument("out", help="output mesh file (a new path; the extension picks the format)")
+    p.add_argument("--fill-holes", action="store_true", help="fill the holes (MeshFix)")
+    p.add_argument("--force", action="store_true", help="replace OUT if it exists (never "
+                                                        "the input)")
+    p.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    _add_quiet(p)
+    p.set_defaults(func=cmd_repair)
     p = sub.add_parser("demo", help="implicit and explicit decompositions on built-in tori",
                        description="Implicit decomposition of a mixed field on the default "
                                    "band of the torus level set, then the explicit one on a "
@@ -507,7 +569,6 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     # progress goes to an interactive stderr (or when HODGE_PROGRESS=1), so that piped error
     # output stays the one-line reason
-    import os
 
     wanted = sys.stderr.isatty() or os.environ.get("HODGE_PROGRESS") == "1"
     _PROGRESS["on"] = wanted and not (args.quiet or getattr(args, "json", False))

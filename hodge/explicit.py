@@ -151,7 +151,11 @@ class Decomposer(HodgeDecomposer):
         F = as_index_array(F, "F", width=3)
         if F.max() >= len(self.V):
             raise ValueError(f"F refers to vertex {int(F.max())} but V has {len(self.V)} rows")
-        sc = SimplicialComplex(F, points=self.V)
+        try:
+            sc = SimplicialComplex(F, points=self.V)
+        except ValueError as exc:        # repeated vertices or faces: the mesh is defective
+            raise ValueError(f"{exc}; or repair the mesh: hodge repair IN OUT "
+                             "(meshing.repair.repair_mesh)") from exc
         if boundary not in BOUNDARY_CONDITIONS:
             raise ValueError(f"boundary must be one of {', '.join(BOUNDARY_CONDITIONS)}, got "
                              f"{boundary!r}")

@@ -264,3 +264,16 @@ def test_cli_demo_prints_fail_and_exits_1(tmp_path, capsys, monkeypatch, broken)
         monkeypatch.setattr(implicit_module, "RAYLEIGH_THRESHOLD", 1e-3)
     assert main(["demo", "--out", str(tmp_path)]) == 1
     assert "FAIL" in capsys.readouterr().out
+
+
+def test_certificate_probes_many_fields_and_still_fails_on_one_bad_direction():
+    """Above PROBE_MIN fields the core first probes random combinations; a single gradient
+    among 20 fields still makes it measure every direction and count 19."""
+    from dec.projection import PROBE_MIN
+
+    V, F = P.genus_surface(10, resolution=1)
+    good = Decomposer(V, F).certificate
+    assert good.expected_dim == 20 > PROBE_MIN and good.passed and good.found_dim == 20
+    assert max(good.range_residuals) < 1e-10
+    bad = _GradientInstead(V, F).certificate
+    assert not bad.passed and bad.found_dim == 19 and max(bad.range_residuals) > 0.5

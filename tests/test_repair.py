@@ -392,3 +392,57 @@ def test_quiet_fds_captures_file_descriptors(capfd):
     out, err = capfd.readouterr()
     assert out == "after\n" and err == ""
     assert "to fd 1" in cap.text and "to fd 2" in cap.text
+
+
+# ---------------------------------------------------------------- repair, then decompose
+@pytest.mark.parametrize("fill", [False, True])
+def test_repaired_mesh_decomposes_and_passes(defective, fill):
+    """The defective torus (fin, bow-tie, hole, duplicate, degenerate faces) is refused by the
+    decomposition; repaired, its decomposition passes with b1 = 2 (open: g = 1, b = 1) or 2
+    (filled: g = 1)."""
+    from dec import TopologyError
+    from hodge import Decomposer
+
+    V, F, _, _ = defective
+    with pytest.raises((TopologyError, ValueError)):
+        Decomposer(V, F)
+    V2, F2, report = repair_mesh(V, F, fill_holes=fill)
+    from test_explicit import random_tangent_field
+
+    res = Decomposer(V2, F2).decompose(random_tangent_field(V2, F2))
+    rep = res.report
+    assert rep.passed and rep.harmonic_dim == rep["b1"] == 2
+    assert rep["boundary_loops"] == (0 if fill else 1)
+    assert rep.orthogonality_residual < 1e-10
+
+
+def test_cli_repair(tmp_path, capsys):
+    import json
+
+    from hodge.cli import main
+    from meshing.io import read_mesh, write_mesh
+
+    V, F, _, _ = _defective_torus()
+    src = tmp_path / "bad.obj"
+    write_mesh(src, V, F)
+    before = src.read_bytes()
+    assert main(["decompose", str(src)]) == 2
+    assert "hodge repair" in capsys.readouterr().err
+    out = tmp_path / "fixed.obj"
+    assert main(["repair", str(src), str(out), "--fill-holes", "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["betti_after"] == [1, 2, 1] and rep["holes_filled"] == 1
+    assert rep["nonmanifold_edges_before"] >= 1 and rep["manifold_after"]
+    assert main(["decompose", str(out)]) == 0
+    assert "PASS" in capsys.readouterr().out
+    # never over the input, never silently over an existing file
+    assert main(["repair", str(src), str(src)]) == 2
+    assert "never overwritten" in capsys.readouterr().err
+    assert src.read_bytes() == before
+    assert main(["repair", str(src), str(out)]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert main(["repair", str(src), str(out), "--force"]) == 0
+    text = capsys.readouterr().out
+    assert "Betti numbers before / after" in text and "wrote" in text
+    V3, F3, _ = read_mesh(out)
+    assert len(F3) < len(F)                                # no hole filled this time
