@@ -125,7 +125,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse import csgraph
 
-from dec._validate import as_complex, is_prime
+from dec._validate import as_complex, as_field, is_prime
 from dec.errors import SolverError, TopologyError
 from dec.solvers import lu_factor, triangular_solve
 
@@ -415,16 +415,7 @@ def _tree_weights(sc: SimplicialComplex, tree, E: np.ndarray, nE: int) -> np.nda
             P = sc.points
             return np.linalg.norm(P[E[:, 1]] - P[E[:, 0]], axis=1)
         raise ValueError(f"tree must be 'bfs', 'mst' or an (n_E,) weight array, got {tree!r}")
-    w = np.asarray(tree)
-    if w.dtype == bool or not (np.issubdtype(w.dtype, np.floating)
-                               or np.issubdtype(w.dtype, np.integer)):
-        raise ValueError(f"tree weights must be a real array, got dtype {w.dtype}")
-    if w.shape != (nE,):
-        raise ValueError(f"tree weights must have shape ({nE},) (one per edge), got {w.shape}")
-    w = w.astype(np.float64)
-    if not np.isfinite(w).all():
-        raise ValueError("tree weights contain NaN or inf")
-    return w
+    return as_field(tree, "tree weights", nE, what="edge")
 
 
 def _depths(pred: np.ndarray) -> np.ndarray:

@@ -37,7 +37,7 @@ from scipy.sparse import csgraph
 from dec import cohomology as _cohomology
 from dec import laplacian as _laplacian
 from dec import metric as _metric
-from dec._validate import as_index_array, as_int, as_points, is_prime
+from dec._validate import as_index_array, as_int, as_points, as_real, is_prime
 from dec.errors import TopologyError
 
 __all__ = ["SimplicialComplex"]
@@ -144,6 +144,9 @@ class SimplicialComplex:
         #: graph with labels other than non-negative integers (``node_labels[v]`` is the
         #: label of vertex ``v``), else None.
         self.node_labels: list | None = None
+        #: Filtration value of every simplex (``filtration[k]`` aligned with
+        #: ``simplices(k)``) for complexes made by :meth:`rips` and :meth:`alpha`, else None.
+        self.filtration: list | None = None
 
     # ------------------------------------------------------------------ input
     @staticmethod
@@ -424,6 +427,76 @@ class SimplicialComplex:
             E = self._rows[1].tolist()
             G.add_edges_from((a, b, {"index": i}) for i, (a, b) in enumerate(E))
         return G
+
+    @classmethod
+    def rips(cls, points, max_edge: float, max_dim: int = 2) -> SimplicialComplex:
+        r"""The Vietoris-Rips complex of a point cloud (``gudhi.RipsComplex``): every set of
+        at most ``max_dim + 1`` points with pairwise distances :math:`\le` ``max_edge``.
+
+        The filtration value of each simplex (its longest edge) is kept as
+        ``filtration[k]``, aligned with ``simplices(k)``; ``points`` are the coordinates.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> t = np.linspace(0, 2 * np.pi, 40, endpoint=False)
+        >>> sc = SimplicialComplex.rips(np.c_[np.cos(t), np.sin(t)], max_edge=0.4)
+        >>> sc.betti_numbers()
+        [1, 1, 0]
+        """
+        import gudhi
+
+        pts = as_points(points, "points")
+        edge = as_real("max_edge", max_edge, positive=True)
+        dim = as_int("max_dim", max_dim, 1)
+        st = gudhi.RipsComplex(points=pts, max_edge_length=edge).create_simplex_tree(
+            max_dimension=dim)
+        return cls._from_filtered_tree(st, pts)
+
+    @classmethod
+    def alpha(cls, points) -> SimplicialComplex:
+        r"""The alpha complex of a point cloud in 2 or 3 dimensions (``gudhi.AlphaComplex``,
+        the Delaunay complex filtered by the squared radius of the smallest empty
+        circumscribing ball): its simplices, with ``filtration[k]`` the squared radius at
+        which each appears (gudhi's convention), aligned with ``simplices(k)``.
+
+        Filter it with :meth:`sublevel`, e.g. ``SimplicialComplex.alpha(P).sublevel(r ** 2)``.
+        """
+        import gudhi
+
+        pts = as_points(points, "points")
+        if pts.shape[1] not in (2, 3):
+            raise ValueError(f"alpha needs points in 2 or 3 dimensions, got shape {pts.shape}")
+        st = gudhi.AlphaComplex(points=pts).create_simplex_tree()
+        return cls._from_filtered_tree(st, pts)
+
+    @classmethod
+    def _from_filtered_tree(cls, st, pts) -> SimplicialComplex:
+        by_dim: dict[int, tuple[list, list]] = {}
+        for simplex, value in st.get_simplices():
+            rows, vals = by_dim.setdefault(len(simplex) - 1, ([], []))
+            rows.append(simplex)
+            vals.append(value)
+        sc = cls(st, points=pts)
+        sc.filtration = [np.zeros(sc.n_simplices(k)) for k in range(sc.dim + 1)]
+        for k, (rows, vals) in by_dim.items():
+            sc.filtration[k][sc.index(k, np.sort(np.array(rows, dtype=np.int64), axis=1))] = vals
+        return sc
+
+    def sublevel(self, value: float) -> SimplicialComplex:
+        """The subcomplex of the simplices whose ``filtration`` is at most ``value`` (for a
+        complex made by :meth:`rips` or :meth:`alpha`), with its own ``filtration``."""
+        if getattr(self, "filtration", None) is None:
+            raise ValueError("this complex has no filtration (build it with rips or alpha)")
+        v = as_real("value", value)
+        keep = [self.simplices(k)[f <= v] for k, f in enumerate(self.filtration)]
+        keep = [rows for rows in keep if len(rows)]
+        if not keep:
+            raise ValueError(f"no simplex has filtration <= {v}")
+        sub = SimplicialComplex(keep, points=self._points)
+        sub.filtration = [self.filtration[k][self.index(k, sub.simplices(k))]
+                          for k in range(sub.dim + 1)]
+        return sub
 
     @classmethod
     def from_networkx(cls, G, clique_dim: int = 2, points=None) -> SimplicialComplex:

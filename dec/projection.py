@@ -76,10 +76,12 @@ __all__ = [
 HARMONIC_TOL = 1e-6
 #: Rows per chunk of a Gram matrix of blocks of fields.
 ROW_CHUNK = 1 << 16
-#: Above this many harmonic fields the certificate probes random combinations first.
-PROBE_MIN = 16
+#: Above this many harmonic fields the certificate probes random combinations first (one
+#: solve per range for each probe instead of one per field; a bad direction enters a Gaussian
+#: combination with probability 1, and then every field is measured).
+PROBE_MIN = 2
 #: Number of random combinations probed.
-PROBE_COUNT = 4
+PROBE_COUNT = 2
 #: Relative eigenvalue of the Gram matrix under which supplied columns count as dependent.
 GRAM_RANK_TOL = 1e-10
 

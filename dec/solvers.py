@@ -686,6 +686,11 @@ class SingularSPDSolver:
         keep[pins] = False
         self._keep = np.nonzero(keep)[0]
         self._sizes = np.bincount(self._labels, minlength=self.n_blocks)
+        # block means as one sparse product (blocks x kernel unknowns), for any number of
+        # right-hand sides at once
+        self._mean_op = sp.csr_matrix(
+            (1.0 / self._sizes[self._labels], (self._labels, np.arange(len(self._labels)))),
+            shape=(self.n_blocks, len(self._labels)))
         self._factor = spd_factor(A[self._keep][:, self._keep], backend)
         self.backend: str = self._factor.backend
         self.shape = A.shape
@@ -706,11 +711,8 @@ class SingularSPDSolver:
         out = X.copy()
         if not self.n_blocks:
             return out
-        Xk = X[self._rows].reshape(len(self._rows), -1)
-        sums = np.stack([np.bincount(self._labels, weights=Xk[:, j], minlength=self.n_blocks)
-                         for j in range(Xk.shape[1])], axis=1)
-        mean = sums / self._sizes[:, None]
-        out[self._rows] = (Xk - mean[self._labels]).reshape(X[self._rows].shape)
+        Xk = X[self._rows]
+        out[self._rows] = Xk - (self._mean_op @ Xk)[self._labels]
         return out
 
     def solve(self, b) -> np.ndarray:

@@ -260,3 +260,14 @@ def test_cli_non_manifold_names_repair(tmp_path, capsys):
     assert main(["decompose", str(path)]) == 2
     err = capsys.readouterr().err
     assert "hodge repair" in err and len(err.strip().splitlines()) == 1
+
+
+def test_closed_surfaces_reduce_to_the_closed_decomposition():
+    V, F = P.torus()
+    v = random_tangent_field(V, F, 1)
+    a = decompose(V, F, v, boundary="tangential")
+    b = decompose(V, F, v, boundary="normal")
+    for name in ("curl_free", "div_free", "harmonic"):
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), atol=1e-13)
+    assert a.report["boundary_loops"] == 0 and a.report["boundary_residual"] == 0.0
+    assert a.report["b1"] == a.report["relative_b1"] == 2

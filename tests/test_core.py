@@ -274,6 +274,7 @@ def test_certificate_probes_many_fields_and_still_fails_on_one_bad_direction():
     V, F = P.genus_surface(10, resolution=1)
     good = Decomposer(V, F).certificate
     assert good.expected_dim == 20 > PROBE_MIN and good.passed and good.found_dim == 20
+    assert len(good.range_residuals) == 20
     assert max(good.range_residuals) < 1e-10
     bad = _GradientInstead(V, F).certificate
     assert not bad.passed and bad.found_dim == 19 and max(bad.range_residuals) > 0.5
