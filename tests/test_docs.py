@@ -16,9 +16,11 @@ DOCS = ROOT / "docs"
 API_MODULES = [
     "dec", "dec.complex", "dec.cochain", "dec.metric", "dec.laplacian", "dec.cohomology",
     "dec.solvers", "dec.primitives", "dec.geometry", "dec.projection", "dec.boundary",
+    "dec.decomposition", "dec.hodgerank",
     "hodge", "hodge.core", "hodge.explicit", "hodge.operators", "hodge.primal", "hodge.implicit",
     "hodge.implicit_operators", "hodge.completion",
     "meshing", "meshing.shapes", "meshing.band", "meshing.marching", "meshing.io",
+    "meshing.repair",
 ]
 
 

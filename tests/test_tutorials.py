@@ -24,6 +24,12 @@ EXPECTED = {
     "t06_harmonic_completion.py": "RESULT t06: one vector determines the harmonic field",
     "t07_open_surfaces.py": "RESULT t07: annulus e_theta/r and e_r/r at rate 1, holed torus "
                             "b1 = 3 both ways",
+    "t08_hodgerank.py": "RESULT t08: HodgeRank scores recover the strengths, energies add up",
+    "t09_point_clouds.py": "RESULT t09: Rips complexes: circle b1 = 1 at three scales, torus "
+                           "b1 = 2",
+    "t10_darcy.py": "RESULT t10: Darcy with Whitney forms, exact mass balance, pressure rate 2",
+    "t11_flat_torus.py": "RESULT t11: flat torus du, dv to round-off; curved torus: both "
+                         "decompositions agree",
 }
 
 
