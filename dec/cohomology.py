@@ -54,6 +54,16 @@ an upper triangular square system in dual-BFS order (parents first) with diagona
 The equation of each root triangle is implied by the others on an orientable component (the
 consistently signed sum of all equations of a component is zero), and is verified.
 
+Method ``"tree-cotree-boundary"`` (orientable 2-manifolds with or without boundary)
+---------------------------------------------------------------------------------------
+The same with one extra dual node ``OUT`` joined to each triangle through its non-tree
+boundary edges: in a component with boundary the dual BFS tree is rooted at ``OUT``, so every
+triangle has a cotree edge and every closedness equation is kept (none is redundant: the
+triangles of a surface with boundary have independent equations, :math:`H^2 = 0`). The
+leftover edges number :math:`|E| - (|V| - 1) - |F| = 1 - \chi = 2g + b - 1` per such
+component. It is the fast path for open surfaces (one triangular solve instead of gudhi's
+pairing and a sparse LU); ``"auto"`` keeps choosing ``"general"`` for them.
+
 Method ``"general"`` (any complex: surfaces with boundary, non-orientable, tet meshes, ...)
 -------------------------------------------------------------------------------------------
 Filter the 2-skeleton as vertices (0), edges of :math:`T` (1), the other edges :math:`N` (2),
@@ -146,7 +156,7 @@ __all__ = [
 LARGE_PRIME = 3001
 _MAX_PRIME = 46337
 #: Accepted values of ``method``.
-METHODS = ("auto", "tree-cotree", "general")
+METHODS = ("auto", "tree-cotree", "general", "tree-cotree-boundary")
 _RESIDUAL_TOL = 1e-10
 _SNAP_TOL = 1e-8
 
@@ -209,7 +219,7 @@ def cohomology_basis(sc: SimplicialComplex, k: int = 1, method: str = "auto", tr
         Any complex of dimension >= 1 (dimension 0 gives an empty ``(0, 0)`` basis).
     k : int, default 1
         Cohomology degree; only ``k = 1`` is implemented.
-    method : {"auto", "tree-cotree", "general"}
+    method : {"auto", "tree-cotree", "general", "tree-cotree-boundary"}
         ``"auto"`` uses tree-cotree on closed orientable 2-manifolds and ``"general"``
         otherwise (see the module docstring for both).
     tree : {"bfs", "mst"} or (n_E,) array of edge weights
@@ -292,9 +302,11 @@ def cohomology_generators(sc: SimplicialComplex, k: int = 1, method: str = "auto
         method = "tree-cotree" if _is_closed_orientable_surface(sc) else "general"
     elif method == "tree-cotree":
         _require_closed_orientable_surface(sc)
+    elif method == "tree-cotree-boundary":
+        _require_orientable_surface(sc)
 
     forest = _Forest(sc, tree, root)
-    if method == "tree-cotree":
+    if method in ("tree-cotree", "tree-cotree-boundary"):
         W, gens, betti = _tree_cotree(sc, forest, check_betti, prime)
     else:
         W, gens, betti = _general(sc, forest, check_betti, prime)
@@ -320,6 +332,19 @@ def _require_closed_orientable_surface(sc: SimplicialComplex) -> None:
     if not sc.is_closed:
         nb = int((sc.coface_count(1) == 1).sum())
         raise TopologyError(f"{base}; the surface has a boundary ({nb} boundary edges)")
+    if not sc.is_orientable:
+        raise TopologyError(f"{base}; the surface is not orientable")
+
+
+def _require_orientable_surface(sc: SimplicialComplex) -> None:
+    base = ("method='tree-cotree-boundary' needs an orientable 2-manifold, closed or with "
+            "boundary (use method='general')")
+    if sc.dim != 2:
+        raise TopologyError(f"{base}; the complex has dimension {sc.dim}")
+    try:
+        sc.require_manifold()
+    except TopologyError as exc:
+        raise TopologyError(f"{base}; {exc}") from None
     if not sc.is_orientable:
         raise TopologyError(f"{base}; the surface is not orientable")
 
@@ -434,42 +459,65 @@ def _depths(pred: np.ndarray) -> np.ndarray:
 
 # ---------------------------------------------------------------------- tree-cotree
 def _tree_cotree(sc: SimplicialComplex, forest: _Forest, check_betti: bool, prime: int):
+    r"""Tree-cotree on an orientable surface. The dual graph has the triangles as nodes, the
+    non-tree interior edges as arcs, and (surfaces with boundary) one extra node ``OUT`` with
+    an arc through every non-tree boundary edge; a BFS spanning tree of it, rooted at ``OUT``
+    in components with boundary and at one triangle in closed ones, gives each non-root
+    triangle its cotree edge (to its parent). The leftover edges are the generators:
+    :math:`|E| - (|V| - c) - (|F| + 1 - c_{dual})` of them, :math:`b_1 = 2g` per closed
+    component and :math:`2g + b - 1` per component with boundary (the closedness equations of
+    every triangle are then independent: none is dropped)."""
     nE, nF = sc.n_simplices(1), sc.n_simplices(2)
-    B2 = sc.boundary(2)                       # (n_E, n_F), two entries per row (closed)
+    B2 = sc.boundary(2)                       # (n_E, n_F), two entries per row (one: boundary)
+    cnt = np.diff(B2.indptr)
+    OUT = nF
     t1 = B2.indices[B2.indptr[:-1]]
-    t2 = B2.indices[B2.indptr[:-1] + 1]
+    second = np.minimum(B2.indptr[:-1] + 1, max(len(B2.indices) - 1, 0))
+    t2 = np.where(cnt == 2, B2.indices[second], OUT)
+    has_out = bool((cnt == 1).any())
+    nodes = nF + 1                            # OUT is an isolated node when closed
     free = np.nonzero(~forest.in_tree)[0]     # dual graph: triangles through non-tree edges
     a, b = t1[free], t2[free]
-    D = sp.csr_matrix((np.ones(len(free), dtype=np.int8), (a, b)), shape=(nF, nF))
+    D = sp.csr_matrix((np.ones(len(free), dtype=np.int8), (a, b)), shape=(nodes, nodes))
     ndual, dlab = csgraph.connected_components(D, directed=False)
+    if not has_out:                           # OUT is its own (isolated) component: drop it
+        keep = np.arange(ndual) != dlab[OUT]
+    else:
+        keep = np.ones(ndual, dtype=bool)
     reps = np.unique(dlab, return_index=True)[1]
-    vr = nF
+    if has_out:
+        reps[dlab[OUT]] = OUT                 # the boundary is the root of its component
+    reps = reps[keep]
+    ndual = int(keep.sum())
+    vr = nodes
     Dv = sp.csr_matrix((np.ones(len(free) + ndual, dtype=np.int8),
                         (np.concatenate([a, np.full(ndual, vr)]), np.concatenate([b, reps]))),
-                       shape=(nF + 1, nF + 1))
+                       shape=(nodes + 1, nodes + 1))
     order, dpred = csgraph.breadth_first_order(Dv, vr, directed=False, return_predecessors=True)
     tt = order[1:]
-    tt = tt[dpred[tt] != vr]                  # non-root triangles, parents before children
-    # cotree edge pi(t) joining t to its parent: look up the key of the triangle pair
+    tt = tt[(dpred[tt] != vr) & (tt != OUT)]  # non-root triangles, parents before children
+    # cotree edge pi(t) joining t to its parent: look up the key of the node pair (a triangle
+    # and OUT may share several boundary edges: any one of them is its cotree edge)
     lo, hi = np.minimum(a, b), np.maximum(a, b)
-    key = lo.astype(np.int64) * (nF + 1) + hi
-    srt = np.argsort(key)
+    key = lo.astype(np.int64) * (nodes + 1) + hi
+    srt = np.argsort(key, kind="stable")
     p = dpred[tt]
-    qkey = np.minimum(tt, p).astype(np.int64) * (nF + 1) + np.maximum(tt, p)
+    qkey = np.minimum(tt, p).astype(np.int64) * (nodes + 1) + np.maximum(tt, p)
     pos = np.searchsorted(key[srt], qkey)
     cot = free[srt[pos]]
     is_gen = ~forest.in_tree
     is_gen[cot] = False
     gens = np.nonzero(is_gen)[0]
-    b1_count = 2 * forest.ncomp - sc.euler_characteristic()
-    if len(gens) != b1_count or ndual != forest.ncomp:  # pragma: no cover - closed surfaces
+    n_closed = ndual - (1 if has_out else 0)  # dual components rooted at a triangle
+    b1_count = forest.ncomp + n_closed - sc.euler_characteristic()
+    if len(gens) != b1_count:  # pragma: no cover - orientable surfaces
         raise TopologyError(
             f"tree-cotree left {len(gens)} generator edges and {ndual} dual components, "
-            f"expected 2c - chi = {b1_count} and c = {forest.ncomp}")
+            f"expected c + c_closed - chi = {b1_count}")
     betti = {}
     if check_betti:
-        # a closed orientable surface has torsion-free homology, so b1 over Z/2 is the real
-        # b1: reuse the complex's cached gudhi Betti numbers instead of a filtered re-run
+        # an orientable surface has torsion-free homology, so b1 over Z/2 is the real b1:
+        # reuse the complex's cached gudhi Betti numbers instead of a filtered re-run
         b1_z2 = sc.betti_numbers(2)[1]
         if b1_z2 != len(gens):
             raise TopologyError(f"gudhi gives b1 = {b1_z2} (Z/2) but tree-cotree found "

@@ -347,8 +347,11 @@ class Decomposer(HodgeDecomposer):
                                      check_betti=False),
                     "tree-cotree cohomology generators minus their exact parts")
         if self.boundary == "tangential":
-            return (cohomology_basis(self.complex, method="general"),
-                    "cohomology generators of M (gudhi-paired) minus their exact parts")
+            # b1 was checked against gudhi in `topology`: no second gudhi run
+            return (cohomology_basis(self.complex, method="tree-cotree-boundary",
+                                     tree=self.tree, check_betti=False),
+                    "tree-cotree (dual tree rooted at the boundary) cohomology generators "
+                    "minus their exact parts")
         return (relative_cohomology_basis(self.complex)[0],
                 "relative cocycles (M with a cone over its boundary) minus their exact parts")
 

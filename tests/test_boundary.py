@@ -271,3 +271,25 @@ def test_closed_surfaces_reduce_to_the_closed_decomposition():
         np.testing.assert_allclose(getattr(a, name), getattr(b, name), atol=1e-13)
     assert a.report["boundary_loops"] == 0 and a.report["boundary_residual"] == 0.0
     assert a.report["b1"] == a.report["relative_b1"] == 2
+
+
+@pytest.mark.parametrize("name", ["annulus", "pair_of_pants", "torus_2_holes",
+                                  "two_components"])
+def test_tree_cotree_boundary_spans_the_same_cohomology_as_the_general_method(name):
+    from dec.cohomology import cohomology_generators
+
+    build, b1 = SURFACES[name]
+    V, F = build()
+    sc = SimplicialComplex(F, points=V)
+    tc = cohomology_generators(sc, method="tree-cotree-boundary")
+    gen = cohomology_generators(sc, method="general")
+    assert tc.cochains.shape[1] == gen.cochains.shape[1] == b1
+    assert np.abs(sc.d(1) @ tc.cochains).max() == 0.0          # exact integers
+    np.testing.assert_array_equal(tc.cycles.T @ tc.cochains, np.eye(b1))
+    d0 = sc.d(0).toarray()
+    r0 = np.linalg.matrix_rank(d0)
+    assert np.linalg.matrix_rank(np.hstack([d0, tc.cochains])) == r0 + b1
+    assert np.linalg.matrix_rank(np.hstack([d0, tc.cochains, gen.cochains])) == r0 + b1
+    with pytest.raises(TopologyError, match="not orientable"):
+        cohomology_generators(SimplicialComplex(P.moebius_strip()[1]),
+                              method="tree-cotree-boundary")
