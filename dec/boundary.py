@@ -28,8 +28,8 @@ from dec.cohomology import cohomology_basis
 from dec.complex import SimplicialComplex
 from dec.errors import TopologyError
 
-__all__ = ["SurfaceBoundary", "cone_over_boundary", "relative_cohomology_basis",
-           "surface_boundary"]
+__all__ = ["SurfaceBoundary", "boundary_loops", "cone_over_boundary",
+           "relative_cohomology_basis", "surface_boundary"]
 
 #: A relative cocycle must vanish on the boundary edges to this (relative to its largest value).
 RELATIVE_TOL = 1e-9
@@ -73,31 +73,12 @@ def surface_boundary(sc: SimplicialComplex, points=None) -> SurfaceBoundary:
     if sc.dim != 2:
         raise TopologyError(f"a surface is needed (dimension 2), got dimension {sc.dim}")
     sc.require_manifold()
-    pts = sc.points if points is None else np.asarray(points, dtype=np.float64)
-    E = sc.simplices(1)
-    emask = sc.coface_count(1) == 1
+    emask, loop_of_edge, loops = boundary_loops(sc, points)
     nV = sc.n_simplices(0)
-    bE = E[emask]
-    rows = sc.index(0, bE.reshape(-1, 1)).reshape(-1, 2)
     vmask = np.zeros(nV, dtype=bool)
-    vmask[rows.reshape(-1)] = True
+    bE = sc.simplices(1)[emask]
+    vmask[sc.index(0, bE.reshape(-1, 1)).reshape(-1)] = True
     ncomp, vlab = sc.connected_components()
-    loop_of_edge = np.full(len(E), -1, dtype=np.int64)
-    loops = []
-    if len(bE):
-        g = csr_matrix((np.ones(len(rows)), (rows[:, 0], rows[:, 1])), shape=(nV, nV))
-        _, lab = csgraph.connected_components(g, directed=False)
-        used, edge_loop = np.unique(lab[rows[:, 0]], return_inverse=True)
-        loop_of_edge[np.nonzero(emask)[0]] = edge_loop
-        length = np.zeros(len(used))
-        if pts is not None:
-            np.add.at(length, edge_loop, np.linalg.norm(pts[bE[:, 1]] - pts[bE[:, 0]], axis=1))
-        counts = np.bincount(edge_loop, minlength=len(used))
-        first = np.zeros(len(used), dtype=np.int64)
-        first[edge_loop[::-1]] = rows[::-1, 0]
-        for i in range(len(used)):
-            loops.append({"component": int(vlab[first[i]]), "vertices": int(counts[i]),
-                          "edges": int(counts[i]), "length": float(length[i])})
     chi = np.zeros(ncomp, dtype=np.int64)
     for k in range(3):
         first_v = sc.index(0, sc.simplices(k)[:, :1])
@@ -114,6 +95,40 @@ def surface_boundary(sc: SimplicialComplex, points=None) -> SurfaceBoundary:
     return SurfaceBoundary(edge_mask=emask, vertex_mask=vmask, loop_of_edge=loop_of_edge,
                            loops=tuple(loops), component_chi=chi, component_loops=b,
                            component_genera=genera, component_b1=b1)
+
+
+def boundary_loops(sc: SimplicialComplex, points=None) -> tuple[np.ndarray, np.ndarray,
+                                                                   tuple[dict, ...]]:
+    """``(edge_mask, loop_of_edge, loops)`` of a 2-manifold, orientable or not: the boundary
+    edges, the loop of each (-1 elsewhere), and one dict per loop (``component``,
+    ``vertices``, ``edges``, ``length``; lengths need ``points`` or ``sc.points``)."""
+    if sc.dim != 2:
+        raise TopologyError(f"a surface is needed (dimension 2), got dimension {sc.dim}")
+    sc.require_manifold()
+    pts = sc.points if points is None else np.asarray(points, dtype=np.float64)
+    E = sc.simplices(1)
+    emask = sc.coface_count(1) == 1
+    nV = sc.n_simplices(0)
+    bE = E[emask]
+    rows = sc.index(0, bE.reshape(-1, 1)).reshape(-1, 2)
+    _, vlab = sc.connected_components()
+    loop_of_edge = np.full(len(E), -1, dtype=np.int64)
+    loops = []
+    if len(bE):
+        g = csr_matrix((np.ones(len(rows)), (rows[:, 0], rows[:, 1])), shape=(nV, nV))
+        _, lab = csgraph.connected_components(g, directed=False)
+        used, edge_loop = np.unique(lab[rows[:, 0]], return_inverse=True)
+        loop_of_edge[np.nonzero(emask)[0]] = edge_loop
+        length = np.zeros(len(used))
+        if pts is not None:
+            np.add.at(length, edge_loop, np.linalg.norm(pts[bE[:, 1]] - pts[bE[:, 0]], axis=1))
+        counts = np.bincount(edge_loop, minlength=len(used))
+        first = np.zeros(len(used), dtype=np.int64)
+        first[edge_loop[::-1]] = rows[::-1, 0]
+        for i in range(len(used)):
+            loops.append({"component": int(vlab[first[i]]), "vertices": int(counts[i]),
+                          "edges": int(counts[i]), "length": float(length[i])})
+    return emask, loop_of_edge, tuple(loops)
 
 
 def cone_over_boundary(sc: SimplicialComplex) -> tuple[SimplicialComplex, int]:

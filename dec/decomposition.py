@@ -37,7 +37,7 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from dec._validate import as_complex, as_field
+from dec._validate import as_complex, as_field, as_int
 from dec.errors import SolverError
 from dec.projection import (
     Check,
@@ -169,7 +169,10 @@ class CochainDecomposer(HodgeDecomposer):
         if star not in STARS:
             raise ValueError(f"star must be one of {', '.join(STARS)}, got {star!r}")
         self.sc, self.k, self.star_kind = sc, int(k), star
-        self.samples, self.seed, self.backend = samples, seed, backend
+        if samples is not None:
+            samples = as_int("samples", samples, 1)
+        self.samples, self.seed = samples, as_int("seed", seed, 0)
+        self.backend = backend
         self.timings = {}
         n = sc.n_simplices(self.k)
         if weights is not None:

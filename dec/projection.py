@@ -57,6 +57,7 @@ from dec.geometry import TINY
 __all__ = [
     "GRAM_RANK_TOL",
     "HARMONIC_TOL",
+    "ORTHOGONALITY_TOL",
     "Check",
     "HarmonicCertificate",
     "HarmonicSpace",
@@ -74,14 +75,16 @@ __all__ = [
 #: relative M-norm at most this. Exact harmonic fields measure 1e-15 to 1e-12 here; a gradient
 #: or a co-gradient direction measures O(1).
 HARMONIC_TOL = 1e-6
+#: A decomposition whose parts are not orthogonal to this (relative to |x|^2) fails.
+ORTHOGONALITY_TOL = 1e-8
 #: Rows per chunk of a Gram matrix of blocks of fields.
 ROW_CHUNK = 1 << 16
 #: Above this many harmonic fields the certificate probes random combinations first (one
 #: solve per range for each probe instead of one per field; a bad direction enters a Gaussian
 #: combination with probability 1, and then every field is measured).
-PROBE_MIN = 2
+PROBE_MIN = 4
 #: Number of random combinations probed.
-PROBE_COUNT = 2
+PROBE_COUNT = 4
 #: Relative eigenvalue of the Gram matrix under which supplied columns count as dependent.
 GRAM_RANK_TOL = 1e-10
 
@@ -410,9 +413,14 @@ class HodgeReport(Mapping):
         return max(self.orthogonality.values(), default=0.0)
 
     @property
+    def orthogonal(self) -> bool:
+        """Whether the parts are mutually orthogonal to :data:`ORTHOGONALITY_TOL`."""
+        return self.orthogonality_residual <= ORTHOGONALITY_TOL
+
+    @property
     def passed(self) -> bool:
-        """The certificate's verdict."""
-        return self.certificate.passed
+        """PASS only if the harmonic certificate passed and the parts are orthogonal."""
+        return self.certificate.passed and self.orthogonal
 
     def _raw(self) -> dict:
         out = dict(self.details)
@@ -421,6 +429,8 @@ class HodgeReport(Mapping):
             "expected_harmonic_dim": self.expected_harmonic_dim,
             "harmonic_dim": self.harmonic_dim,
             "harmonic_status": self.certificate.status,
+            "status": "PASS" if self.passed else "FAIL",
+            "orthogonality_tol": ORTHOGONALITY_TOL,
             "orthogonality_residual": self.orthogonality_residual,
             "orthogonality": dict(self.orthogonality),
             "reconstruction_residual": self.reconstruction_residual,
@@ -518,18 +528,24 @@ class ProjectionCore:
     def _range_components(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Range components ``sigma`` of the principal directions ``U`` of ``span Q``.
 
-        Above :data:`PROBE_MIN` columns, :data:`PROBE_COUNT` random combinations are probed
-        first: if none has a range component above the tolerance, no direction has (a bad
-        direction enters a Gaussian combination with probability 1), and every direction
-        is reported at the probes' largest value; otherwise all columns are measured."""
+        Above :data:`PROBE_MIN` columns, :data:`PROBE_COUNT` random unit combinations are
+        probed first: if every probe's range component is below
+        :data:`HARMONIC_TOL` / (4 sqrt d), no direction is above the tolerance (up to a
+        probability of about 2e-3 for a direction just at it, none for one well above), and
+        every direction is reported at sqrt(d) times the probes' largest value (a bound for a
+        typical direction); otherwise every column is measured."""
         d = Q.shape[1]
         if d > PROBE_MIN:
+            # unit combinations: a direction with range component s enters one with a
+            # coefficient of typical size 1/sqrt(d); the probes must stay below
+            # HARMONIC_TOL / (4 sqrt(d)), so that a direction at the tolerance is missed only if
+            # its coefficient is below a quarter of typical in all PROBE_COUNT probes
             G = np.random.default_rng(0).standard_normal((d, PROBE_COUNT))
             G /= np.linalg.norm(G, axis=0)
             Kp = self.range_gram(Q @ G)
             probe = np.sqrt(np.clip(np.diag(Kp), 0.0, None))
-            if probe.max() <= HARMONIC_TOL:
-                return np.full(d, float(probe.max())), np.eye(d)
+            if probe.max() <= HARMONIC_TOL / (4.0 * np.sqrt(d)):
+                return np.full(d, float(probe.max() * np.sqrt(d))), np.eye(d)
         sig2, U = np.linalg.eigh(self.range_gram(Q))
         return np.sqrt(np.clip(sig2, 0.0, None)), U
 
@@ -592,11 +608,12 @@ class HodgeDecomposer:
     # -- timing
     @contextmanager
     def _timed(self, stage: str):
+        """Time a stage (the last run of it: ``solve`` is per field, not cumulative)."""
         t = time.perf_counter()
         try:
             yield
         finally:
-            self.timings[stage] = self.timings.get(stage, 0.0) + time.perf_counter() - t
+            self.timings[stage] = time.perf_counter() - t
 
     # -- the core, built once
     @cached_property
@@ -680,7 +697,7 @@ class HodgeDecomposer:
         details["harmonic_coefficients"] = coeffs.tolist()
         details.update(self._report_details(x, parts, h))
         self.timings["checks"] = time.perf_counter() - t
-        first = next((r for r in core.ranges if isinstance(r, OperatorRange)), None)
+        solved = [r for r in core.ranges if not isinstance(r, PointwiseRange)]
         report = HodgeReport(
             kind=self.kind, parts=tuple(names), inner_product=ip.name,
             expected_harmonic_dim=cert.expected_dim, harmonic_dim=int(H.shape[1]),
@@ -690,8 +707,7 @@ class HodgeDecomposer:
             reconstruction_residual=float(np.linalg.norm(remainder)
                                           / max(float(np.linalg.norm(x)), TINY)),
             kernel_remainder=ip.norm(remainder) / den,
-            backend=first.backend if first is not None else None,
-            solvers={r.name: {"backend": r.backend, "nbytes": r.nbytes}
-                     for r in core.ranges if isinstance(r, OperatorRange)},
+            backend=solved[0].backend if solved else None,
+            solvers={r.name: {"backend": r.backend, "nbytes": r.nbytes} for r in solved},
             timings=dict(self.timings), certificate=cert, details=details)
         return self._make_result(parts, pots, remainder, report, x)

@@ -122,6 +122,10 @@ PSD_SHIFT = 1e-10
 PSD_RTOL = 1e-12
 #: Default maximum number of refinement steps of :class:`PSDSolver`.
 PSD_MAX_STEPS = 30
+#: Relative residual a pinned (SingularSPDSolver) solve must reach; a backward-stable
+#: Cholesky solve gives about eps * cond (1e-8 at worst on 1e6-vertex Laplacians), a wrong
+#: kernel O(1).
+SINGULAR_RTOL = 1e-6
 #: Default relative residual of :func:`cg`.
 CG_RTOL = 1e-10
 #: Default ``atol`` and ``btol`` of :func:`lsqr`.
@@ -691,10 +695,12 @@ class SingularSPDSolver:
         self._mean_op = sp.csr_matrix(
             (1.0 / self._sizes[self._labels], (self._labels, np.arange(len(self._labels)))),
             shape=(self.n_blocks, len(self._labels)))
-        self._factor = spd_factor(A[self._keep][:, self._keep], backend)
+        self._reduced = A[self._keep][:, self._keep].tocsr()
+        self._factor = spd_factor(self._reduced, backend)
         self.backend: str = self._factor.backend
         self.shape = A.shape
         self.last_incompatibility = 0.0
+        self.last_residual = 0.0
 
     @property
     def nbytes(self) -> int:
@@ -723,7 +729,20 @@ class SingularSPDSolver:
         nb = float(np.linalg.norm(b))
         self.last_incompatibility = float(np.linalg.norm(b - bc)) / nb if nb > 0 else 0.0
         x = np.zeros_like(bc)
-        x[self._keep] = self._factor.solve(bc[self._keep])
+        bk = bc[self._keep]
+        xk = self._factor.solve(bk)
+        # the reduced matrix is definite only if the labels name the whole kernel: a wrong
+        # kernel still "factors" by round-off and returns garbage, which the residual shows
+        nbk = np.linalg.norm(bk, axis=0)
+        r = np.linalg.norm(self._reduced @ xk - bk, axis=0)
+        res = float(np.max(r / np.where(nbk > 0, nbk, 1.0))) if r.size else 0.0
+        self.last_residual = res
+        if not res <= SINGULAR_RTOL:
+            raise SolverError(f"the pinned system has relative residual {res:.2e} > "
+                              f"{SINGULAR_RTOL:.0e}: the kernel of A is not the constants on "
+                              "the labelled blocks (wrong labels, or a singular block)",
+                              residual=res)
+        x[self._keep] = xk
         return self._centre(x)
 
 

@@ -47,13 +47,9 @@ def _topology_report(V, S) -> dict:
     report["betti_z3"] = sc.betti_numbers(3)
     report["loops"] = []
     if sc.dim == 2 and summary["manifold"] and summary["boundary_loops"]:
-        from dec.boundary import surface_boundary
+        from dec.boundary import boundary_loops
 
-        try:
-            loops = surface_boundary(sc, V).loops
-        except Exception:          # non-orientable: the loops are still listed below
-            loops = ()
-        report["loops"] = [dict(lp) for lp in loops]
+        report["loops"] = [dict(lp) for lp in boundary_loops(sc, V)[2]]
     return report
 
 
@@ -84,7 +80,7 @@ def cmd_topology(args) -> int:
     report["unreferenced_vertices"] = info["unreferenced_vertices"]
     if args.out:
         _stage(f"writing the mesh with its components and a picture to {args.out}")
-        report["written"] = _write_topology(args.out, V, S)
+        report["written"] = _write_topology(args.out, V, S, args.mesh)
     if args.json:
         _print_json(report)
     else:
@@ -99,10 +95,9 @@ def cmd_topology(args) -> int:
     return 0
 
 
-def _write_topology(out_dir, V, S) -> list[str]:
+def _write_topology(out_dir, V, S, src=None) -> list[str]:
     """The mesh as .vtu with cell data ``component`` (and, for tets, the boundary surface) and
     a picture of the surface coloured by component (triangles) or of the tet boundary."""
-    from pathlib import Path
 
     import numpy as np
 
@@ -111,8 +106,7 @@ def _write_topology(out_dir, V, S) -> list[str]:
     from hodge.pictures import plot_parts
     from meshing.io import write_mesh
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _out_dir(out_dir, "topology", src)
     sc = SimplicialComplex(S, points=V)
     _, comp = sc.top_components()
     write_mesh(out / "topology.vtu", V, S, cell_data={"component": comp.astype(np.float64)})
@@ -179,6 +173,34 @@ def _decomposition_report(res, extra: dict | None = None) -> dict:
     return rep
 
 
+_OUTPUTS = {
+    "decompose": ("decomposition.npz", "decomposition.vtu", "decomposition.png"),
+    "topology": ("topology.vtu", "topology.png"),
+    "implicit": ("implicit.npz", "implicit_band.vtu", "implicit_surface.vtu", "implicit.png"),
+}
+
+
+def _out_dir(out_dir, command: str, *inputs):
+    """The output directory of ``command``, refusing an output file that is one of the
+    inputs (the outputs of a command never overwrite an input)."""
+    from pathlib import Path
+
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} exists and is not a directory")
+    names = _OUTPUTS[command]
+    for src in inputs:
+        if src is None or not Path(src).exists():
+            continue
+        for name in names:
+            dst = out / name
+            if dst.exists() and os.path.samefile(dst, src):
+                raise ValueError(f"--out {out} would overwrite the input {src} ({name}); "
+                                 "choose another output directory")
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
 def _print_json(obj) -> None:
     """Strict JSON (no NaN/Infinity) on stdout, nothing else."""
     print(json.dumps(obj, allow_nan=False))
@@ -227,17 +249,15 @@ def _print_decomposition(title: str, res) -> bool:
     return _print_result(title, res.report, rows, checks)
 
 
-def _write_parts(out_dir, dcp, res, v) -> list[str]:
+def _write_parts(out_dir, dcp, res, v, *inputs) -> list[str]:
     """npz, vtu (with the boundary loops as line cells) and a picture (boundary drawn)."""
-    from pathlib import Path
 
     import numpy as np
 
     from meshing.io import write_mesh
 
     V, F = dcp.V, dcp.F
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _out_dir(out_dir, "decompose", *inputs)
     parts = {"input": v, "curl_free": res.curl_free, "div_free": res.div_free,
              "harmonic": res.harmonic}
     np.savez(out / "decomposition.npz", V=V, F=F, f=res.f, g=res.g, **parts)
@@ -282,7 +302,7 @@ def cmd_decompose(args) -> int:
                                       args.field_kind})
     if args.out:
         _stage(f"writing parts and picture to {args.out}")
-        rep["written"] = _write_parts(args.out, dcp, res, v)
+        rep["written"] = _write_parts(args.out, dcp, res, v, args.mesh, args.field)
     if args.json:
         _print_json(rep)
         return 0 if res.report.passed else 1
@@ -309,6 +329,8 @@ def cmd_repair(args) -> int:
                          "never overwritten)")
     if dst.exists() and not args.force:
         raise ValueError(f"{dst} exists; pass --force to replace it")
+    if not dst.parent.is_dir():
+        raise ValueError(f"the directory of {dst} does not exist; create it first")
     _stage(f"reading {src}")
     V, F, _ = read_mesh(src)
     if F.shape[1] != 3:
@@ -397,14 +419,11 @@ def _run_implicit(shape: str, resolution, kind: str, seed: int, out_dir,
 
 
 def _write_implicit(out_dir, band, res, v) -> list[str]:
-    from pathlib import Path
-
     import numpy as np
 
     from meshing.io import write_mesh
 
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    out = _out_dir(out_dir, "implicit")
     parts = {"input": v, "normal": res.normal, "curl_free": res.curl_free,
              "div_free": res.div_free, "harmonic": res.harmonic, "remainder": res.remainder}
     np.savez(out / "implicit.npz", V=band.V, T=band.T, values=band.values, **parts)

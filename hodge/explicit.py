@@ -149,6 +149,8 @@ class Decomposer(HodgeDecomposer):
         t0 = time.perf_counter()
         self.V = as_points(V, "V", dim=3)
         F = as_index_array(F, "F", width=3)
+        if len(F) == 0:
+            raise ValueError("F is empty; a decomposition needs at least one triangle")
         if F.max() >= len(self.V):
             raise ValueError(f"F refers to vertex {int(F.max())} but V has {len(self.V)} rows")
         try:
@@ -156,6 +158,11 @@ class Decomposer(HodgeDecomposer):
         except ValueError as exc:        # repeated vertices or faces: the mesh is defective
             raise ValueError(f"{exc}; or repair the mesh: hodge repair IN OUT "
                              "(meshing.repair.repair_mesh)") from exc
+        if sc.n_simplices(0) != len(self.V):
+            unused = np.setdiff1d(np.arange(len(self.V)), sc.vertices)
+            raise ValueError(f"V has {len(unused)} unreferenced vertex row(s) (first: row "
+                             f"{int(unused[0])}); remove them (every row of V must be a "
+                             "vertex of F: meshing.repair.repair_mesh does it)")
         if boundary not in BOUNDARY_CONDITIONS:
             raise ValueError(f"boundary must be one of {', '.join(BOUNDARY_CONDITIONS)}, got "
                              f"{boundary!r}")
@@ -189,11 +196,8 @@ class Decomposer(HodgeDecomposer):
             self.weights = face_mass_weights(sc, inner_product)
             self.inner_product_name = inner_product
         else:
-            w = np.array(inner_product, dtype=np.float64)
-            if w.shape != (len(self.F),):
-                raise ValueError(f"inner_product weights must have shape ({len(self.F)},) "
-                                 f"(one per face), got {w.shape}")
-            self.weights = w
+            self.weights = as_field(inner_product, "inner_product weights", len(self.F),
+                                    what="face")
             self.inner_product_name = "user face weights"
         self.backend = default_backend() if backend is None else backend
         self.tree = tree
@@ -213,9 +217,6 @@ class Decomposer(HodgeDecomposer):
     def _operators(self) -> dict:
         with self._timed("operators"):
             n = self.complex.n_simplices(0)
-            if self.complex.vertices[-1] != n - 1:
-                raise ValueError("V has unreferenced vertices; remove them (every row of V "
-                                 "must be a vertex of F)")
             ip = self.inner_product
             G = ops.gradient(self.V, self.F, n)
             C = ops.curl(self.complex, self.V)
@@ -414,6 +415,7 @@ class Decomposer(HodgeDecomposer):
 
     def _report_details(self, x, parts, harmonic) -> dict:
         out = dict(self.topology)
+        out["boundary_residual"] = self._boundary_residual(harmonic, x)
         sc = self.complex
         ip = self.inner_product
         nx = ip.norm(x) or 1.0
@@ -426,22 +428,20 @@ class Decomposer(HodgeDecomposer):
             "reoriented_faces": self.reoriented_faces,
             "vertices": sc.n_simplices(0), "edges": sc.n_simplices(1),
             "faces": sc.n_simplices(2),
-            "boundary_residual": self._boundary_residual(harmonic),
         })
         return out
 
-    def _boundary_residual(self, h: np.ndarray) -> float:
-        r"""How far the harmonic part is from its boundary condition, on the faces along the
-        boundary: :math:`(\sum_e w_t (h_t \cdot u_e)^2 / \sum_e w_t |h_t|^2)^{1/2}` over the
-        boundary edges ``e`` (face ``t``), with :math:`u_e` the in-plane unit conormal
-        (``tangential``: the normal component) or the unit edge direction (``normal``: the
-        tangential component, zero to round-off since :math:`C h = 0`). 0 when closed.
+    def _boundary_residual(self, h: np.ndarray, x: np.ndarray) -> float:
+        r"""How far the harmonic part is from its boundary condition, relative to the input:
+        :math:`(\sum_e w_t (h_t \cdot u_e)^2)^{1/2} / |x|_M` over the boundary edges ``e``
+        (face ``t``), with :math:`u_e` the in-plane unit conormal (``tangential``: the normal
+        component) or the unit edge direction (``normal``: the tangential component, zero to
+        round-off since :math:`C h = 0`). 0 when closed.
 
         The tangential condition holds only weakly (:math:`D h = 0` at the boundary vertices):
-        measured 5e-15 on the staggered annulus, whose edges follow the circles, but 0.3-0.6
-        on holes cut out of a torus by removing faces, whose zig-zag edges are not tangent to
-        the smooth boundary the fields converge to (it does not fall under refinement there,
-        while the part of the field on those faces does)."""
+        measured 1e-15 on the staggered annulus, whose edges follow the circles, but 2e-3 of
+        a random field on holes cut out of a torus by removing faces, whose zig-zag edges are
+        not tangent to the smooth boundary the fields converge to."""
         sb = self.surface_boundary
         if not sb.n_loops:
             return 0.0
@@ -456,9 +456,9 @@ class Decomposer(HodgeDecomposer):
         u /= np.linalg.norm(u, axis=1, keepdims=True)
         ht = h.reshape(-1, 3)[faces]
         w = self.weights[faces]
-        den = float(np.sum(w * np.einsum("ij,ij->i", ht, ht)))
         num = float(np.sum(w * np.einsum("ij,ij->i", ht, u) ** 2))
-        return float(np.sqrt(num / den)) if den > 0 else 0.0
+        nx = self.inner_product.norm(x)
+        return float(np.sqrt(num)) / nx if nx > 0 else 0.0
 
     def _make_result(self, parts, potentials, remainder, report, x) -> Decomposition:
         m = len(self.F)

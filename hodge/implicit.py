@@ -129,7 +129,10 @@ class ImplicitDecomposer(HodgeDecomposer):
     band : meshing.Band
         A band whose topology check passed (it is re-checked here).
     harmonic : {"rayleigh", "report"}
-        Basis-independent Rayleigh selection (default) or the report's column selection.
+        Basis-independent Rayleigh selection (default) or the report's column selection. The
+        report's selection depends on the sampled basis of ker H2 and its principal cosines
+        against the explicit harmonic basis on M0 are 0.5-0.7 on the built-in bands, so its
+        certificate FAILs there (the cross-check is doing its job).
     samples : int, optional
         Number of random fields used to span ``ker H2`` (default ``2g + 12``; doubled while it
         is not enough, up to ``max_samples``).

@@ -33,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from dec import TopologyError
 from dec.metric import star as hodge_star
 from dec.projection import (
     Check,
@@ -96,6 +97,10 @@ class PrimalDecomposer(HodgeDecomposer):
     def __init__(self, mesh, *, star: str = "circumcentric", backend: str | None = None):
         self.mesh = mesh if isinstance(mesh, Decomposer) else Decomposer(*mesh, backend=backend)
         sc = self.mesh.complex
+        if not sc.is_closed:
+            raise TopologyError("the primal 1-cochain decomposition needs a closed surface; "
+                                "for a surface with boundary use hodge.Decomposer(V, F, "
+                                "boundary=...) or dec.hodge_decomposition(sc, 1, omega)")
         s1 = hodge_star(sc, 1, star).diagonal()
         bad = np.nonzero(s1 <= 0)[0]
         if bad.size:

@@ -280,6 +280,9 @@ def write_mesh(path, V, S, *, cell_data: dict | None = None, lines=None) -> None
                                 if binary else igl.FileEncoding.Ascii)
         return
     if ext not in MESHIO_FORMATS:
+        if ext not in TRIANGLE_FORMATS:
+            raise ValueError(f"unsupported mesh extension {ext!r}; use .vtu (or one of "
+                             f"{', '.join(sorted(set(TRIANGLE_FORMATS) | set(MESHIO_FORMATS)))})")
         raise ValueError(f"cannot write {ext!r} with cell data or tets; use .vtu")
     if ext == ".mesh" and data and (len(data) != 1 or any(
             v[0].ndim != 1 or not np.issubdtype(v[0].dtype, np.integer) for v in data.values())):

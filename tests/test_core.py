@@ -78,7 +78,7 @@ def test_user_face_weights(acute_torus):
     assert r.report.inner_product == "user face weights"
     with pytest.raises(ValueError, match="positive"):
         Decomposer(V, F, inner_product=-w)
-    with pytest.raises(ValueError, match="one per face"):
+    with pytest.raises(ValueError, match="one value per face"):
         Decomposer(V, F, inner_product=w[:-1])
     with pytest.raises(ValueError, match="inner_product must be one of"):
         Decomposer(V, F, inner_product="cotan")
@@ -274,7 +274,94 @@ def test_certificate_probes_many_fields_and_still_fails_on_one_bad_direction():
     V, F = P.genus_surface(10, resolution=1)
     good = Decomposer(V, F).certificate
     assert good.expected_dim == 20 > PROBE_MIN and good.passed and good.found_dim == 20
-    assert len(good.range_residuals) == 20
+    assert len(good.range_residuals) == 20 and max(good.range_residuals) < 1e-9
     assert max(good.range_residuals) < 1e-10
     bad = _GradientInstead(V, F).certificate
     assert not bad.passed and bad.found_dim == 19 and max(bad.range_residuals) > 0.5
+
+
+# ---------------------------------------------------------------- regressions (review)
+def test_primal_refuses_open_surfaces():
+    from dec import TopologyError
+
+    with pytest.raises(TopologyError, match="closed surface"):
+        PrimalDecomposer(P.annulus(n_radial=3), star="barycentric")
+
+
+def test_singular_solver_detects_a_wrong_kernel():
+    from dec import SolverError
+    from dec.solvers import SingularSPDSolver
+
+    V1, F1 = P.torus(n_major=8, n_minor=4)
+    V, F = np.vstack([V1, V1 + 5.0]), np.vstack([F1, F1 + len(V1)])
+    L = Decomposer(V, F).L_V                        # kernel: constants on 2 components
+    b = np.random.default_rng(0).standard_normal(L.shape[0])
+    with pytest.raises(SolverError, match="kernel"):
+        SingularSPDSolver(L, np.zeros(L.shape[0], dtype=int)).solve(b)
+
+
+def test_probes_do_not_let_a_slightly_bad_direction_pass():
+    V, F = P.holed_genus_surface(2, 3, resolution=1)
+    dcp = Decomposer(V, F)
+    H = dcp._harmonic_matrix()
+    assert H.shape[1] == 6                          # above PROBE_MIN: the probe path
+    g = dcp.G_V @ np.random.default_rng(0).standard_normal(dcp.G_V.shape[1])
+    g /= dcp.inner_product.norm(g)
+    B = H.copy()
+    B[:, 0] += 2e-6 * g                            # a range component twice the tolerance
+    _, cert = dcp.core.certify(HarmonicSpace(B, 6, "test", "test"))
+    assert not cert.passed and cert.found_dim == 5
+
+
+def test_report_fails_when_parts_are_not_orthogonal(monkeypatch):
+    import dec.projection as proj
+
+    V, F = P.torus()
+    rep = Decomposer(V, F).decompose(random_tangent_field(V, F)).report
+    assert rep.passed and rep["status"] == "PASS"
+    monkeypatch.setattr(proj, "ORTHOGONALITY_TOL", 0.0)
+    assert rep.certificate.passed and not rep.orthogonal and not rep.passed
+
+
+def test_unreferenced_vertices_give_a_clear_error():
+    V, F = P.torus()
+    for Vx, Fx in ((np.vstack([V, [[9.0, 9, 9]]]), F),              # trailing row
+                   (np.vstack([[[9.0, 9, 9]], V]), F + 1)):         # leading row
+        with pytest.raises(ValueError, match="unreferenced vertex"):
+            Decomposer(Vx, Fx)
+    with pytest.raises(ValueError, match="real"):
+        Decomposer(V, F, inner_product=np.ones(len(F)) * (1 + 1j))
+    with pytest.raises(ValueError, match="empty"):
+        Decomposer(V, F[:0])
+
+
+def test_boundary_residual_is_relative_to_the_input():
+    V, F = P.disk(n_rings=3)
+    for bc in ("tangential", "normal"):
+        rep = Decomposer(V, F, boundary=bc).decompose(random_tangent_field(V, F)).report
+        assert rep.harmonic_dim == 0 and rep["boundary_residual"] < 1e-12
+
+
+def test_out_never_overwrites_the_input(tmp_path, capsys):
+    V, F = P.torus(n_major=10, n_minor=6)
+    src = tmp_path / "decomposition.vtu"
+    write_mesh(src, V, F)
+    before = src.read_bytes()
+    assert main(["decompose", str(src), "--out", str(tmp_path)]) == 2
+    assert "overwrite the input" in capsys.readouterr().err
+    assert main(["topology", str(tmp_path / "decomposition.vtu"), "--out", str(tmp_path)]) == 0
+    assert src.read_bytes() == before
+    topo = tmp_path / "t2" / "topology.vtu"
+    topo.parent.mkdir()
+    write_mesh(topo, V, F)
+    assert main(["topology", str(topo), "--out", str(topo.parent)]) == 2
+    assert "overwrite the input" in capsys.readouterr().err
+
+
+def test_topology_lists_the_loop_of_a_moebius_band(tmp_path, capsys):
+    V, F = P.moebius_strip()
+    path = tmp_path / "m.obj"
+    write_mesh(path, V, F)
+    assert main(["topology", str(path), "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    assert rep["boundary_loops"] == 1 and len(rep["loops"]) == 1 and rep["loops"][0]["length"] > 0
