@@ -75,7 +75,8 @@ __all__ = [
 #: relative M-norm at most this. Exact harmonic fields measure 1e-15 to 1e-12 here; a gradient
 #: or a co-gradient direction measures O(1).
 HARMONIC_TOL = 1e-6
-#: A decomposition whose parts are not orthogonal to this (relative to |x|^2) fails.
+#: A decomposition whose parts are not orthogonal to this (relative to the squared norm of
+#: the input) fails.
 ORTHOGONALITY_TOL = 1e-8
 #: Rows per chunk of a Gram matrix of blocks of fields.
 ROW_CHUNK = 1 << 16
