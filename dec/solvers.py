@@ -751,12 +751,14 @@ class PSDSolver:
     *semi*-definite ``A`` with an unknown (small) kernel and a consistent right-hand side
     (:math:`b \in \operatorname{Im} A`).
 
-    ``A + delta I`` (``delta = shift * mean(diag A)``, ``shift`` default :data:`PSD_SHIFT`)
-    is factored once with :func:`spd_factor`; each solve runs iterative refinement
-    :math:`x \leftarrow x + (A + \delta I)^{-1}(b - A x)` from :math:`x = 0`. In exact
-    arithmetic every iterate stays in :math:`\operatorname{Im} A` (the shifted matrix keeps
-    the eigenspaces of ``A``) and the error of each eigencomponent is multiplied by
-    :math:`\delta / (\lambda + \delta)` per step. In floating point the kernel component
+    ``A + delta D`` (``D = diag A``, ``delta = shift``, default :data:`PSD_SHIFT`: a shift
+    relative to each row's scale) is factored once with :func:`spd_factor`; each solve runs
+    iterative refinement :math:`x \leftarrow x + (A + \delta D)^{-1}(b - A x)` from
+    :math:`x = 0`. In the Jacobi-scaled unknowns :math:`y = D^{1/2} x`, with
+    :math:`\hat A = D^{-1/2} A D^{-1/2}`, every iterate stays in
+    :math:`\operatorname{Im} \hat A` and the error of each eigencomponent is multiplied by
+    :math:`\delta / (\hat\lambda + \delta)` per step: the limit is the solution of least
+    :math:`D`-norm. In floating point the kernel component
     picks up round-off amplified by :math:`1/\delta` (about ``eps / shift``, 1e-6 relative):
     irrelevant to every quantity in the range (``A x``, or ``G x`` when ``A = G^T M G``),
     which is what the shift must not change, and does not. Raises :class:`~dec.SolverError`
@@ -768,10 +770,14 @@ class PSDSolver:
                  max_steps: int = PSD_MAX_STEPS, backend: str | None = None) -> None:
         A = _check_square(A)
         self._A = A.tocsr()
-        d = A.diagonal()
-        self.delta = float(shift * (np.abs(d).mean() if len(d) else 1.0))
-        self._factor = spd_factor((A + self.delta * sp.eye(A.shape[0], format="csc")).tocsc(),
-                                  backend)
+        d = np.abs(A.diagonal())
+        # the shift is relative to each diagonal entry (a Jacobi-scaled shift): rows whose
+        # scales differ by many orders of magnitude (weights spanning 1e8, level-set areas
+        # spanning 1e6) are all shifted by the same relative amount; zero rows get the mean
+        ref = float(d.mean()) if len(d) and d.mean() > 0 else 1.0
+        self._shift_diag = shift * np.where(d > 0, d, ref)
+        self.delta = float(shift * ref)
+        self._factor = spd_factor((A + sp.diags(self._shift_diag)).tocsc(), backend)
         self.backend: str = self._factor.backend
         self.rtol, self.max_steps = rtol, max_steps
         self.shape = A.shape
@@ -805,13 +811,17 @@ class PSDSolver:
             step += 1
             x = x + self._factor.solve(r)
             r = b - self._A @ x
+            # relative to |b| (not a backward error against |A| |x|: x carries kernel
+            # round-off amplified by 1/delta, which would make such a test lax)
             res = float(np.max(np.linalg.norm(r, axis=0) / np.where(nb > 0, nb, 1.0)))
             if res <= self.rtol or step >= self.max_steps:
                 break
         self.last_steps, self.last_residual = step, res
         if res > self.rtol:
             raise SolverError(f"refinement did not reach rtol {self.rtol:.1e} in {step} steps "
-                              f"(relative residual {res:.2e}); is b in the range of A?",
+                              f"(relative residual {res:.2e}): b is not in the range of A, or A "
+                              "is too ill-conditioned (weights spanning many orders of "
+                              "magnitude)",
                               iterations=step, residual=res)
         return x
 
