@@ -16,7 +16,8 @@ product: the two ranges are :math:`M_k`-orthogonal because :math:`d_k d_{k-1} = 
 :math:`M_k` changes the parts (a star on :math:`(k+1)`-cochains would rescale ``b`` only).
 
 * exact part: one solve with :math:`d_{k-1}^T M_k d_{k-1}` (semidefinite, kernel the closed
-  :math:`(k-1)`-cochains: :class:`dec.solvers.PSDSolver`, the minimum-norm potential);
+  :math:`(k-1)`-cochains: :class:`dec.solvers.PSDSolver`, the potential of least norm
+  weighted by the diagonal of the normal matrix);
 * co-exact part: for a diagonal :math:`M_k`, one solve with :math:`d_k M_k^{-1} d_k^T`; for a
   sparse :math:`M_k` (Galerkin/Whitney), the saddle-point system
   :math:`\begin{pmatrix} M_k & d_k^T \\ d_k & 0 \end{pmatrix}

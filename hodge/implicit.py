@@ -31,8 +31,8 @@ How it is made sparse (never forming :math:`\Lambda_V`, :math:`\Lambda_F`, ``R``
   projection onto :math:`\operatorname{Im}(M_T^{-1} C_\phi^T)`: one solve with
   :math:`L_F = C_\phi M_T^{-1} C_\phi^T` (kernel :math:`\ker C_\phi^T`).
 * Both singular systems are solved by :class:`dec.solvers.PSDSolver` (a shifted factor plus
-  iterative refinement that converges to the minimum-norm solution: the shift changes no
-  output).
+  iterative refinement that converges to the solution of least diagonally weighted norm: the
+  shift changes no output).
 * **Harmonic.** With the two images above, :math:`\ker H_2` is the tangential fields with
   :math:`G_\phi^T M_T h = 0` and :math:`C_\phi h = 0`, and
   :math:`P_H = I - P_{normal} - P_{grad} - P_{rot}` is the exact :math:`M_T`-orthogonal
