@@ -657,7 +657,21 @@ def triangular_solve(M, rhs, lower: bool = True) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------- semidefinite solvers
-class SingularSPDSolver:
+class _FactorMemory:
+    """Memory of a solver's inner factor (``self._factor``)."""
+
+    @property
+    def nbytes(self) -> int:
+        """Memory of the inner factor in bytes (best estimate)."""
+        return self._factor.nbytes
+
+    @property
+    def nbytes_if_cheap(self) -> int | None:
+        """:attr:`nbytes` when free to know (see :attr:`BaseFactor.nbytes_if_cheap`)."""
+        return getattr(self._factor, "nbytes_if_cheap", None)
+
+
+class SingularSPDSolver(_FactorMemory):
     r"""Solve :math:`A x = b` for PSD ``A`` with kernel = span of block indicator vectors.
 
     ``labels[i]`` is the block of unknown ``i`` (e.g. the connected component of a vertex);
@@ -702,16 +716,6 @@ class SingularSPDSolver:
         self.last_incompatibility = 0.0
         self.last_residual = 0.0
 
-    @property
-    def nbytes(self) -> int:
-        """Memory of the factor of the reduced matrix in bytes (best estimate)."""
-        return self._factor.nbytes
-
-    @property
-    def nbytes_if_cheap(self) -> int | None:
-        """:attr:`nbytes` when free to know (see :attr:`BaseFactor.nbytes_if_cheap`)."""
-        return getattr(self._factor, "nbytes_if_cheap", None)
-
     def _centre(self, X: np.ndarray) -> np.ndarray:
         """``X`` minus its mean on each kernel block (other unknowns unchanged)."""
         out = X.copy()
@@ -746,7 +750,7 @@ class SingularSPDSolver:
         return self._centre(x)
 
 
-class PSDSolver:
+class PSDSolver(_FactorMemory):
     r"""Minimum-residual solves of :math:`A x = b` for a sparse symmetric positive
     *semi*-definite ``A`` with an unknown (small) kernel and a consistent right-hand side
     (:math:`b \in \operatorname{Im} A`).
@@ -783,16 +787,6 @@ class PSDSolver:
         self.shape = A.shape
         self.last_steps = 0
         self.last_residual = 0.0
-
-    @property
-    def nbytes(self) -> int:
-        """Memory of the factor of ``A + delta I`` in bytes (best estimate)."""
-        return self._factor.nbytes
-
-    @property
-    def nbytes_if_cheap(self) -> int | None:
-        """:attr:`nbytes` when free to know (see :attr:`BaseFactor.nbytes_if_cheap`)."""
-        return getattr(self._factor, "nbytes_if_cheap", None)
 
     def solve(self, b, scale=None) -> np.ndarray:
         """Solve for ``(n,)`` or ``(n, c)`` ``b``. The residual is measured relative to

@@ -303,10 +303,16 @@ def cmd_decompose(args) -> int:
     if args.out:
         _stage(f"writing parts and picture to {args.out}")
         rep["written"] = _write_parts(args.out, dcp, res, v, args.mesh, args.field)
+    return _finish(args, rep, res, _print_decomposition,
+                   f"explicit Helmholtz-Hodge decomposition of {args.mesh}")
+
+
+def _finish(args, rep: dict, res, printer, title: str) -> int:
+    """Print the JSON or the table of one decomposition; exit status 1 on FAIL."""
     if args.json:
         _print_json(rep)
         return 0 if res.report.passed else 1
-    ok = _print_decomposition(f"explicit Helmholtz-Hodge decomposition of {args.mesh}", res)
+    ok = printer(title, res)
     for path in rep.get("written", []):
         print(f"  wrote {path}")
     return 0 if ok else 1
@@ -447,13 +453,8 @@ def _write_implicit(out_dir, band, res, v) -> list[str]:
 def cmd_implicit(args) -> int:
     res, rep = _run_implicit(args.shape, args.resolution, args.field_kind, args.seed,
                              args.out, args.weights)
-    if args.json:
-        _print_json(rep)
-        return 0 if res.report.passed else 1
-    ok = _print_implicit(f"implicit Helmholtz-Hodge decomposition, {args.shape} level set", res)
-    for path in rep.get("written", []):
-        print(f"  wrote {path}")
-    return 0 if ok else 1
+    return _finish(args, rep, res, _print_implicit,
+                   f"implicit Helmholtz-Hodge decomposition, {args.shape} level set")
 
 
 def cmd_demo(args) -> int:
