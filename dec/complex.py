@@ -40,6 +40,9 @@ from dec import metric as _metric
 from dec._validate import as_index_array, as_int, as_points, as_real, is_prime
 from dec.errors import TopologyError
 
+#: Largest prime coefficient field of gudhi's persistence (products must fit its integers).
+MAX_FIELD = 46337
+
 __all__ = ["SimplicialComplex"]
 
 _is_prime = is_prime   # former private name, kept for old imports
@@ -647,8 +650,11 @@ class SimplicialComplex:
             A prime (2, 3, 5, ...). Fields 2 and 3 differ on non-orientable spaces with
             torsion (Klein bottle: [1, 2, 1] vs [1, 1, 0]).
         """
-        if not isinstance(field, (int, np.integer)) or not is_prime(int(field)):
-            raise ValueError(f"field must be a prime number, got {field!r}")
+        if isinstance(field, (bool, np.bool_)) or not isinstance(field, (int, np.integer)) \
+                or not 2 <= field <= MAX_FIELD or not is_prime(int(field)):
+            # the range is checked first: trial division of a huge number would hang
+            raise ValueError(f"field must be a prime number in [2, {MAX_FIELD}] (gudhi's "
+                             f"coefficient fields), got {field!r}")
         field = int(field)
         if field not in self._betti_cache:
             st = self.to_simplex_tree()

@@ -488,8 +488,12 @@ def cmd_demo(args) -> int:
 
 
 def _add_quiet(p: argparse.ArgumentParser) -> None:
+    """The options every sub-command accepts after its name too (``--quiet``,
+    ``--traceback``)."""
     p.add_argument("--quiet", action="store_true", default=argparse.SUPPRESS,
                    help="no stage-by-stage progress on stderr")
+    p.add_argument("--traceback", action="store_true", default=argparse.SUPPRESS,
+                   help="show the Python traceback on errors")
 
 
 def build_parser() -> argparse.ArgumentParser:

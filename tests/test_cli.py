@@ -282,3 +282,15 @@ def test_internal_errors_are_one_line(capsys, monkeypatch):
     assert main(["demo"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "internal error: RuntimeError: solver exploded" in err[0]
+
+
+def test_traceback_accepted_after_the_subcommand(tmp_path, capsys):
+    """Every error message suggests --traceback; it works after the sub-command too."""
+    missing = str(tmp_path / "missing.obj")
+    assert main(["topology", missing]) == 2
+    assert "error" in capsys.readouterr().err
+    with pytest.raises((ValueError, OSError)):
+        main(["topology", missing, "--traceback"])
+    with pytest.raises((ValueError, OSError)):
+        main(["--traceback", "topology", missing])
+

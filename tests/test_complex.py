@@ -86,9 +86,9 @@ def test_klein_bottle_and_rp2_fields_differ():
 
 def test_betti_field_must_be_prime():
     sc = SimplicialComplex(P.single_triangle()[1])
-    for bad in (1, 4, 0, -3, 2.0):
+    for bad in (1, 4, 0, -3, 2.0, True, 46349, (1 << 61) - 1):
         with pytest.raises(ValueError, match="prime"):
-            sc.betti_numbers(field=bad)
+            sc.betti_numbers(field=bad)          # (1 << 61) - 1: refused at once, no hang
 
 
 # ---------------------------------------------------------------- exact boundary matrices
