@@ -291,7 +291,7 @@ def cmd_decompose(args) -> int:
     if args.field:
         try:
             v = np.load(args.field)
-        except (OSError, ValueError) as exc:
+        except (OSError, ValueError, EOFError) as exc:     # EOFError: an empty .npy
             raise ValueError(f"cannot read field file {args.field}: {exc}") from exc
     else:
         _stage("harmonic basis (cohomology generators) for the built-in field")
@@ -599,7 +599,9 @@ def main(argv=None) -> int:
     _PROGRESS["t0"] = time.perf_counter()
     try:
         return args.func(args)
-    except (ValueError, KeyError, NotImplementedError) as exc:   # bad input, named reason
+    # bad input, named reason: values, missing keys, files that cannot be read or written
+    # (permissions, missing directories, names too long)
+    except (ValueError, KeyError, NotImplementedError, OSError) as exc:
         if args.traceback:
             raise
         msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__

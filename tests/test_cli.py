@@ -294,3 +294,21 @@ def test_traceback_accepted_after_the_subcommand(tmp_path, capsys):
     with pytest.raises((ValueError, OSError)):
         main(["--traceback", "topology", missing])
 
+
+def test_user_file_errors_exit_2(tmp_path, capsys):
+    V, F = P.torus(n_major=10, n_minor=6)
+    mesh = tmp_path / "t.off"
+    write_mesh(mesh, V, F)
+    empty = tmp_path / "empty.npy"
+    empty.write_bytes(b"")
+    assert main(["decompose", str(mesh), "--field", str(empty)]) == 2
+    assert "cannot read field file" in capsys.readouterr().err
+    long_name = tmp_path / ("x" * 300 + ".obj")
+    assert main(["topology", str(long_name)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "internal error" not in err
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    assert main(["decompose", str(mesh), "--out", str(afile)]) == 2
+    assert "not a directory" in capsys.readouterr().err
+
