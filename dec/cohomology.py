@@ -300,10 +300,8 @@ def cohomology_generators(sc: SimplicialComplex, k: int = 1, method: str = "auto
                                     np.zeros(0, np.int64), "general", {}, 0.0)
     if method == "auto":
         method = "tree-cotree" if _is_closed_orientable_surface(sc) else "general"
-    elif method == "tree-cotree":
-        _require_closed_orientable_surface(sc)
-    elif method == "tree-cotree-boundary":
-        _require_orientable_surface(sc)
+    elif method in ("tree-cotree", "tree-cotree-boundary"):
+        _require_orientable_surface(sc, closed=method == "tree-cotree")
 
     forest = _Forest(sc, tree, root)
     if method in ("tree-cotree", "tree-cotree-boundary"):
@@ -320,8 +318,12 @@ def _is_closed_orientable_surface(sc: SimplicialComplex) -> bool:
     return bool(sc.dim == 2 and sc.is_closed and sc.is_manifold and sc.is_orientable)
 
 
-def _require_closed_orientable_surface(sc: SimplicialComplex) -> None:
-    base = "method='tree-cotree' needs a closed orientable 2-manifold (use method='general')"
+def _require_orientable_surface(sc: SimplicialComplex, *, closed: bool) -> None:
+    """Refuse what tree-cotree cannot do: not a 2-manifold, not orientable, or (``closed``)
+    a surface with boundary; the message names the method and the alternative."""
+    base = ("method='tree-cotree' needs a closed orientable 2-manifold (use method='general')"
+            if closed else "method='tree-cotree-boundary' needs an orientable 2-manifold, "
+                           "closed or with boundary (use method='general')")
     if sc.dim != 2:
         raise TopologyError(f"{base}; the complex has dimension {sc.dim}")
     if not sc.is_manifold:
@@ -329,22 +331,9 @@ def _require_closed_orientable_surface(sc: SimplicialComplex) -> None:
             sc.require_manifold()
         except TopologyError as exc:
             raise TopologyError(f"{base}; {exc}") from None
-    if not sc.is_closed:
+    if closed and not sc.is_closed:
         nb = int((sc.coface_count(1) == 1).sum())
         raise TopologyError(f"{base}; the surface has a boundary ({nb} boundary edges)")
-    if not sc.is_orientable:
-        raise TopologyError(f"{base}; the surface is not orientable")
-
-
-def _require_orientable_surface(sc: SimplicialComplex) -> None:
-    base = ("method='tree-cotree-boundary' needs an orientable 2-manifold, closed or with "
-            "boundary (use method='general')")
-    if sc.dim != 2:
-        raise TopologyError(f"{base}; the complex has dimension {sc.dim}")
-    try:
-        sc.require_manifold()
-    except TopologyError as exc:
-        raise TopologyError(f"{base}; {exc}") from None
     if not sc.is_orientable:
         raise TopologyError(f"{base}; the surface is not orientable")
 

@@ -135,6 +135,7 @@ class SimplicialComplex:
         self._orientation = orientation
         self._boundary_cache: dict[tuple[int, bool], sp.csr_matrix] = {}
         self._betti_cache: dict[int, list[int]] = {}
+        self._components: tuple[int, np.ndarray] | None = None
         self._points = None
         if points is not None:
             pts = as_points(points, "points")
@@ -670,14 +671,19 @@ class SimplicialComplex:
         return int(sum((-1) ** k * n for k, n in enumerate(self.counts)))
 
     def connected_components(self) -> tuple[int, np.ndarray]:
-        """Number of connected components and the component label of each vertex (row order)."""
-        n0 = self.n_simplices(0)
-        if self._dim == 0:
-            return n0, np.arange(n0)
-        E = abs(self.boundary(1))
-        A = (E @ E.T).tocsr()
-        ncomp, labels = csgraph.connected_components(A, directed=False)
-        return int(ncomp), labels
+        """Number of connected components and the component label of each vertex (row order).
+
+        Computed once per complex (the complex is immutable); the labels are read-only."""
+        if self._components is None:
+            n0 = self.n_simplices(0)
+            if self._dim == 0:
+                ncomp, labels = n0, np.arange(n0)
+            else:
+                E = abs(self.boundary(1))
+                ncomp, labels = csgraph.connected_components((E @ E.T).tocsr(), directed=False)
+            labels.setflags(write=False)
+            self._components = (int(ncomp), labels)
+        return self._components
 
     def top_components(self) -> tuple[int, np.ndarray]:
         """Connected components as labels of the top simplices (same numbering as vertices)."""

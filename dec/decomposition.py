@@ -91,6 +91,10 @@ class SaddleRange(Range):
         self._timings[f"factor_{self.name}"] = time.perf_counter() - t
         return K, fac, n
 
+    @cached_property
+    def _abs_B(self) -> sp.csr_matrix:
+        return abs(self.B).tocsr()
+
     @property
     def backend(self) -> str:
         return self._system[1].backend
@@ -106,7 +110,7 @@ class SaddleRange(Range):
         sol = np.zeros_like(rhs)
         r = rhs.copy()
         nb = np.maximum(np.linalg.norm(Bx, axis=0), np.linalg.norm(
-            abs(self.B) @ np.abs(x), axis=0))
+            self._abs_B @ np.abs(x), axis=0))
         res = np.inf
         for _ in range(SADDLE_STEPS):
             sol = sol + fac.solve(r)
@@ -273,7 +277,7 @@ class CochainDecomposer(HodgeDecomposer):
             Qr, R = np.linalg.qr(w[:, None] * X)
             U, s, _ = np.linalg.svd(R)
             return (Qr @ U) / w[:, None], s
-        Q, _, _ = ip.orthonormalise(X)
+        Q, _ = ip.orthonormalise(X)
         U, s, _ = np.linalg.svd(Q.T @ ip.apply(X), full_matrices=False)
         return Q @ U, s
 

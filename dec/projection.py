@@ -174,21 +174,20 @@ class InnerProduct:
         """``sqrt(a^T M a)`` of a vector."""
         return float(np.sqrt(max(float(a @ self.apply(a)), 0.0)))
 
-    def orthonormalise(self, B: np.ndarray) -> tuple[np.ndarray, int, float]:
+    def orthonormalise(self, B: np.ndarray) -> tuple[np.ndarray, int]:
         r"""An :math:`M`-orthonormal basis of the span of the columns of ``B``.
 
-        Returns ``(Q, rank, smallest)``: ``rank`` counts the eigenvalues of the Gram matrix
-        :math:`B^T M B / \max` above :data:`GRAM_RANK_TOL`, ``smallest`` is the smallest
-        normalised eigenvalue (1 for an orthonormal input)."""
+        Returns ``(Q, rank)``: ``rank`` counts the eigenvalues of the Gram matrix
+        :math:`B^T M B / \max` above :data:`GRAM_RANK_TOL` (the columns of ``Q``)."""
         if B.shape[1] == 0:
-            return B.copy(), 0, 1.0
+            return B.copy(), 0
         gram = self.inner(B, B)
         gram = 0.5 * (gram + gram.T)
         evals, evecs = np.linalg.eigh(gram)
         top = max(float(evals[-1]), TINY)
         keep = evals > GRAM_RANK_TOL * top
         Q = B @ (evecs[:, keep] / np.sqrt(evals[keep]))
-        return Q, int(keep.sum()), float(evals[0] / top)
+        return Q, int(keep.sum())
 
 
 # ---------------------------------------------------------------------------- ranges
@@ -557,7 +556,7 @@ class ProjectionCore:
             raise ValueError(f"harmonic basis must have shape ({self.inner.n}, d), got "
                              f"{B.shape}")
         supplied = int(B.shape[1])
-        Q, rank, _ = self.inner.orthonormalise(B)
+        Q, rank = self.inner.orthonormalise(B)
         del B
         if rank:
             sig, U = self._range_components(Q)
@@ -593,6 +592,9 @@ class HodgeDecomposer:
     * ``_build_harmonic_space() -> HarmonicSpace``
     * ``_prepare_field(v) -> (x, info)``: validate and flatten (``info`` goes to the report)
     * ``_make_result(parts, potentials, remainder, report, x)``
+
+    (``harmonic_residual``, the part of ``h`` off the certified space, is reported by the
+    core for ``harmonic_from = "remainder"``.)
 
     and may override ``_report_details(x, parts, harmonic) -> dict`` and
     ``kind``/``harmonic_from`` (``"projection"``: ``h`` is the projection onto the certified
@@ -696,6 +698,10 @@ class HodgeDecomposer:
                  for i, a in enumerate(names) for b in names[i + 1:]}
         details = dict(info)
         details["harmonic_coefficients"] = coeffs.tolist()
+        if self.harmonic_from == "remainder":
+            # the part of the remainder h off the certified space: h - H H^T M h
+            off = h - H @ ip.inner(H, h) if H.shape[1] else h
+            details["harmonic_residual"] = ip.norm(off) / den
         details.update(self._report_details(x, parts, h))
         self.timings["checks"] = time.perf_counter() - t
         solved = [r for r in core.ranges if not isinstance(r, PointwiseRange)]

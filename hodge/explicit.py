@@ -404,7 +404,7 @@ class Decomposer(HodgeDecomposer):
     # ---------------------------------------------------------------- decomposition
     def _prepare_field(self, v) -> tuple[np.ndarray, dict]:
         arr = as_field(v, "field", len(self.F), 3, what="face")
-        n = ops.face_normals(self.V, self.F)
+        n = self._face_normals
         normal = np.einsum("ij,ij->i", arr, n)
         total = np.linalg.norm(arr)
         rel = float(np.linalg.norm(normal) / total) if total > 0 else 0.0
@@ -417,12 +417,7 @@ class Decomposer(HodgeDecomposer):
         out = dict(self.topology)
         out["boundary_residual"] = self._boundary_residual(harmonic, x)
         sc = self.complex
-        ip = self.inner_product
-        nx = ip.norm(x) or 1.0
-        H = self._harmonic_matrix()
-        off = harmonic - H @ ip.inner(H, harmonic) if H.shape[1] else harmonic
         out.update({
-            "harmonic_residual": ip.norm(off) / nx,
             "poisson_incompatibility": max(self._solver_V.last_incompatibility,
                                            self._solver_E.last_incompatibility),
             "reoriented_faces": self.reoriented_faces,
@@ -442,23 +437,32 @@ class Decomposer(HodgeDecomposer):
         measured 1e-15 on the staggered annulus, whose edges follow the circles, but 2e-3 of
         a random field on holes cut out of a torus by removing faces, whose zig-zag edges are
         not tangent to the smooth boundary the fields converge to."""
-        sb = self.surface_boundary
-        if not sb.n_loops:
+        if not self.surface_boundary.n_loops:
             return 0.0
-        sc = self.complex
-        rows = np.nonzero(sb.edge_mask)[0]
-        B = abs(sc.boundary(2)).tocsr()[rows]
-        faces = B.indices                               # one face per boundary edge
-        E = sc.simplices(1)[rows]
-        u = self.V[E[:, 1]] - self.V[E[:, 0]]
-        if self.boundary == "tangential":
-            u = np.cross(u, ops.face_normals(self.V, self.F)[faces])
-        u /= np.linalg.norm(u, axis=1, keepdims=True)
+        faces, u = self._boundary_directions
         ht = h.reshape(-1, 3)[faces]
         w = self.weights[faces]
         num = float(np.sum(w * np.einsum("ij,ij->i", ht, u) ** 2))
         nx = self.inner_product.norm(x)
         return float(np.sqrt(num)) / nx if nx > 0 else 0.0
+
+    @cached_property
+    def _face_normals(self) -> np.ndarray:
+        """Unit normals of the (oriented) faces, computed once for every field."""
+        return ops.face_normals(self.V, self.F)
+
+    @cached_property
+    def _boundary_directions(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(faces, u)`` of the boundary edges: the face of each and the unit direction whose
+        component the boundary condition constrains (conormal or edge direction)."""
+        sc = self.complex
+        rows = np.nonzero(self.surface_boundary.edge_mask)[0]
+        faces = abs(sc.boundary(2)).tocsr()[rows].indices    # one face per boundary edge
+        E = sc.simplices(1)[rows]
+        u = self.V[E[:, 1]] - self.V[E[:, 0]]
+        if self.boundary == "tangential":
+            u = np.cross(u, self._face_normals[faces])
+        return faces, u / np.linalg.norm(u, axis=1, keepdims=True)
 
     def _make_result(self, parts, potentials, remainder, report, x) -> Decomposition:
         m = len(self.F)

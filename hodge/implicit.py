@@ -439,7 +439,7 @@ class ImplicitDecomposer(HodgeDecomposer):
         fn = ops.face_normals(ex.V, ex.F)
         Hi = Hi - np.einsum("kij,ij->ki", Hi, fn)[:, :, None] * fn     # onto the face planes
         ip = ex.inner_product
-        Qi, _, _ = ip.orthonormalise(Hi.reshape(len(Hi), -1).T)
+        Qi, _ = ip.orthonormalise(Hi.reshape(len(Hi), -1).T)
         cos = np.linalg.svd(ip.inner(He, Qi), compute_uv=False) if Qi.shape[1] else []
         self.timings["cross_check"] = time.perf_counter() - t
         low = float(np.min(cos)) if len(cos) == He.shape[1] == H.shape[1] else 0.0

@@ -169,11 +169,7 @@ class PrimalDecomposer(HodgeDecomposer):
         return w, {}
 
     def _report_details(self, x, parts, harmonic) -> dict:
-        H = self._harmonic_matrix()
-        off = harmonic - H @ self.inner(H, harmonic) if H.shape[1] else harmonic
-        nx = self.inner_product.norm(x) or 1.0
-        return {"harmonic_residual": self.inner_product.norm(off) / nx,
-                "star": self.star_kind}
+        return {"star": self.star_kind}
 
     def _make_result(self, parts, potentials, remainder, report, x) -> PrimalDecomposition:
         return PrimalDecomposition(parts, potentials, remainder, report)
