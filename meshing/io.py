@@ -1,7 +1,10 @@
 """Mesh files in and out (libigl, meshio) and conversions from/to open3d.
 
-Formats: triangle meshes ``.obj .off .ply .stl`` (libigl; STL facets come unmerged and are
-welded by exact coordinate equality), tet or triangle meshes ``.vtu .vtk .msh .mesh`` (meshio;
+Formats: triangle meshes ``.obj .off .ply .stl`` (read by strict Python parsers for OBJ and
+OFF and by meshio for PLY and STL, never by libigl's C++ readers, which abort the process on
+malformed files; polygons are split into fans, a face of fewer than 3 vertices or a
+non-integer index is an error; written by libigl; STL facets come unmerged and are welded by
+exact coordinate equality), tet or triangle meshes ``.vtu .vtk .msh .mesh`` (meshio;
 ``.msh`` is written as Gmsh 4.1 binary). Every reader returns fresh ``(V, S)`` arrays: ``V``
 float64 (n, 3), ``S`` int64 (m, 3) triangles or (m, 4) tets (when a file holds both, the
 tets). Precision of a write/read round trip: ``.ply`` is written as binary PLY with float64
@@ -47,7 +50,7 @@ TRIANGLE_FORMATS = (".obj", ".off", ".ply", ".stl")
 MESHIO_FORMATS = (".vtu", ".vtk", ".msh", ".mesh")
 # meshio format names tried in order for each extension (".msh" is ambiguous: Gmsh or ANSYS)
 _MESHIO_READ = {".vtu": ("vtu",), ".vtk": ("vtk",), ".msh": ("gmsh", "ansys"),
-                ".mesh": ("medit",)}
+                ".mesh": ("medit",), ".ply": ("ply",), ".stl": ("stl",)}
 _MESHIO_WRITE = {".vtu": "vtu", ".vtk": "vtk", ".msh": "gmsh", ".mesh": "medit"}
 _INT32_MAX = np.iinfo(np.int32).max
 
@@ -89,10 +92,169 @@ def _meshio_read(path: Path, ext: str):
     raise MeshReadError(f"{path}: could not read as a mesh ({'; '.join(errors)})")
 
 
+def _fan(rows: np.ndarray) -> np.ndarray:
+    """Triangles ``(0, i, i + 1)`` of each polygon row (a fan, as libigl triangulates)."""
+    k = rows.shape[1]
+    return np.concatenate([rows[:, [0, i, i + 1]] for i in range(1, k - 1)]) if k > 3 \
+        else rows
+
+
+def _triangulate(path: Path, blocks) -> np.ndarray:
+    """Triangles of cell blocks ``(type, (m, k) array)``: triangles kept, quads and polygons
+    split into fans, point and line cells ignored; a face of fewer than 3 vertices is an
+    error, not dropped."""
+    tris = []
+    for kind, data in blocks:
+        data = np.asarray(data, dtype=np.int64)
+        if kind in ("vertex", "line") or data.size == 0:
+            continue
+        if data.ndim != 2 or data.shape[1] < 3:
+            raise MeshReadError(f"{path}: could not read as a mesh (a face with "
+                                f"{data.shape[-1] if data.ndim == 2 else 0} vertices)")
+        if kind not in ("triangle", "quad") and not kind.startswith("polygon"):
+            raise MeshReadError(f"{path}: could not read as a mesh (cells of type {kind!r})")
+        tris.append(_fan(data))
+    return np.concatenate(tris) if tris else np.zeros((0, 3), dtype=np.int64)
+
+
+def _ints(token: str, path: Path, lineno: int) -> int:
+    try:
+        return int(token)
+    except ValueError:
+        raise MeshReadError(f"{path}: could not read as a mesh (line {lineno}: {token!r} is "
+                            "not an integer index)") from None
+
+
+def _floats(tokens, path: Path, lineno: int) -> list[float]:
+    try:
+        return [float(t) for t in tokens]
+    except ValueError:
+        raise MeshReadError(f"{path}: could not read as a mesh (line {lineno}: "
+                            f"{' '.join(tokens)!r} is not a coordinate)") from None
+
+
+def _polygons(path: Path, faces: list[list[int]]) -> np.ndarray:
+    """Triangles of polygons given as index lists (grouped by size, fans)."""
+    by_size: dict[int, list[list[int]]] = {}
+    for f in faces:
+        by_size.setdefault(len(f), []).append(f)
+    return _triangulate(path, [("polygon", np.array(rows)) for _, rows in
+                               sorted(by_size.items())])
+
+
+def _uniform_block(lines: list[str], dtype, width: int | None = None):
+    """The whitespace-separated tokens of ``lines`` as one ``(len(lines), k)`` array when
+    every line has the same number ``k`` of tokens that parse as ``dtype`` (numpy does the
+    parsing), else None (the caller parses line by line and reports the bad line)."""
+    if not lines:
+        return None
+    counts = np.fromiter(map(len, map(str.split, lines)), dtype=np.int64, count=len(lines))
+    k = int(counts[0])
+    if (counts != k).any() or (width is not None and k != width):
+        return None
+    try:
+        arr = np.array(" ".join(lines).split(), dtype=dtype)
+    except ValueError:
+        return None
+    return arr.reshape(len(lines), k)
+
+
+def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """A Wavefront OBJ: ``v x y z [w]`` and ``f a[/t[/n]] b c ...`` (1-based, negative =
+    relative); other statements (``vt``, ``vn``, ``g``, ``l``, ...) are skipped. Plain files
+    (comment-free ``v x y z`` and ``f a b c`` lines of one arity) are parsed by numpy."""
+    with open(path, encoding="utf-8", errors="replace") as fh:
+        text = fh.read()
+    if "#" not in text and "/" not in text:
+        lines = text.splitlines()
+        vl = [ln[2:] for ln in lines if ln.startswith("v ")]
+        fl = [ln[2:] for ln in lines if ln.startswith("f ")]
+        V = _uniform_block(vl, np.float64, 3)
+        Fi = _uniform_block(fl, np.int64)
+        if V is not None and Fi is not None and Fi.shape[1] >= 3 and (Fi > 0).all() \
+                and all(ln[:2] in ("v ", "f ") or not ln.strip() for ln in lines):
+            return V, _triangulate(path, [("polygon", Fi - 1)])
+    verts, faces = [], []
+    with open(path, encoding="utf-8", errors="replace") as fh:
+        for lineno, line in enumerate(fh, 1):
+            w = line.split("#", 1)[0].split()
+            if not w:
+                continue
+            if w[0] == "v":
+                if len(w) < 4:
+                    raise MeshReadError(f"{path}: could not read as a mesh (line {lineno}: "
+                                        "a vertex needs x, y and z)")
+                verts.append(_floats(w[1:4], path, lineno))
+            elif w[0] == "f":
+                idx = [_ints(t.split("/", 1)[0], path, lineno) for t in w[1:]]
+                if len(idx) < 3:
+                    raise MeshReadError(f"{path}: could not read as a mesh (line {lineno}: "
+                                        f"a face with {len(idx)} vertices)")
+                n = len(verts)
+                idx = [i - 1 if i > 0 else n + i for i in idx]
+                if min(idx) < 0:
+                    raise MeshReadError(f"{path}: could not read as a mesh (line {lineno}: "
+                                        "a vertex index out of range)")
+                faces.append(idx)
+    V = np.array(verts, dtype=np.float64).reshape(-1, 3)
+    return V, _polygons(path, faces)
+
+
+def _read_off(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """An OFF file: ``OFF`` (or counts on the same line), ``nv nf ne``, vertices, faces
+    ``k i_1 .. i_k`` (extra colour values ignored); comments and blank lines anywhere."""
+    with open(path, encoding="utf-8", errors="replace") as fh:
+        text = fh.read()
+    if "#" not in text:
+        raw = [ln for ln in text.splitlines() if ln.strip()]
+        w0 = raw[0].split() if raw else []
+        if w0 and w0[0].endswith("OFF") and len(w0) == 1 and len(raw) > 1:
+            head = raw[1].split()
+            if len(head) >= 2 and head[0].isdigit() and head[1].isdigit():
+                nv, nf = int(head[0]), int(head[1])
+                vblock = _uniform_block(raw[2:2 + nv], np.float64, 3)
+                fblock = _uniform_block(raw[2 + nv:2 + nv + nf], np.int64)
+                if len(raw) >= 2 + nv + nf and vblock is not None and fblock is not None \
+                        and fblock.shape[1] >= 4 and (fblock[:, 0] == fblock.shape[1] - 1).all():
+                    return vblock, _triangulate(path, [("polygon", fblock[:, 1:])])
+    lines = [(i, ln.split("#", 1)[0].split()) for i, ln in enumerate(text.splitlines(), 1)]
+    lines = [(i, w) for i, w in lines if w]
+    if not lines or not lines[0][1][0].endswith("OFF"):
+        raise MeshReadError(f"{path}: could not read as a mesh (no OFF header)")
+    head = lines[0][1][1:]
+    rest = lines[1:]
+    if not head:
+        if not rest:
+            raise MeshReadError(f"{path}: could not read as a mesh (no counts)")
+        (lineno, head), rest = rest[0], rest[1:]
+    else:
+        lineno = lines[0][0]
+    if len(head) < 2:
+        raise MeshReadError(f"{path}: could not read as a mesh (line {lineno}: counts)")
+    nv, nf = _ints(head[0], path, lineno), _ints(head[1], path, lineno)
+    if nv < 0 or nf < 0 or len(rest) < nv + nf:
+        raise MeshReadError(f"{path}: could not read as a mesh (the header declares {nv} "
+                            f"vertices and {nf} faces, the file has {len(rest)} data lines)")
+    verts = []
+    for i, w in rest[:nv]:
+        if len(w) < 3:
+            raise MeshReadError(f"{path}: could not read as a mesh (line {i}: a vertex "
+                                "needs x, y and z)")
+        verts.append(_floats(w[:3], path, i))
+    faces = []
+    for i, w in rest[nv:nv + nf]:
+        k = _ints(w[0], path, i)
+        if k < 3 or len(w) < k + 1:
+            raise MeshReadError(f"{path}: could not read as a mesh (line {i}: a face of "
+                                f"{k} vertices with {len(w) - 1} indices)")
+        faces.append([_ints(t, path, i) for t in w[1:k + 1]])
+    return np.array(verts, dtype=np.float64).reshape(-1, 3), _polygons(path, faces)
+
+
 def _sniff_triangle_file(path: Path, ext: str) -> None:
-    """Cheap checks before libigl parses a file: not empty, and (OFF, PLY, STL) a header whose
-    element counts fit in the file size. libigl allocates what a header declares before it
-    reads anything, so a two-line file declaring 1e9 vertices would exhaust memory."""
+    """Cheap checks before a file is parsed: not empty, and (OFF, PLY, STL) a header whose
+    element counts fit in the file size, so that a two-line file declaring 1e9 vertices is
+    refused before anything is allocated."""
     size = path.stat().st_size
     if size == 0:
         raise MeshReadError(f"{path}: empty mesh (the file is empty)")
@@ -104,7 +266,7 @@ def _sniff_triangle_file(path: Path, ext: str) -> None:
             try:
                 nv, nf = int(tokens[1]), int(tokens[2])
             except ValueError:
-                return                                  # libigl reports the bad header
+                return                                  # the parser reports the bad header
             if nv < 0 or nf < 0 or 6 * nv + 8 * nf > size:
                 raise MeshReadError(f"{path}: could not read as a mesh (the header declares "
                                     f"{nv} vertices and {nf} faces, more than {size} bytes "
@@ -168,12 +330,20 @@ def read_mesh(path) -> tuple[np.ndarray, np.ndarray, dict]:
     cell_data: dict[str, np.ndarray] = {}
     try:
         if ext in TRIANGLE_FORMATS:
-            import igl
-
+            # parsed in Python (OBJ, OFF) or by meshio (PLY, STL), never by libigl's C++
+            # reader, which aborts the process on malformed files (double free, SIGSEGV)
             _sniff_triangle_file(path, ext)
-            V, F = igl.read_triangle_mesh(os.fspath(path))
-            V = np.asarray(V, dtype=np.float64)
-            S = np.asarray(F, dtype=np.int64)
+            if ext == ".obj":
+                V, S = _read_obj(path)
+            elif ext == ".off":
+                V, S = _read_off(path)
+            else:
+                m = _meshio_read(path, ext)
+                V = np.asarray(m.points, dtype=np.float64)
+                if V.ndim != 2 or V.shape[1] != 3:
+                    raise MeshReadError(f"{path}: could not read as a mesh (vertices need "
+                                        f"x, y and z; got coordinates of shape {V.shape})")
+                S = _triangulate(path, [(c.type, np.asarray(c.data)) for c in m.cells])
             if ext == ".stl" and len(S):
                 V, S = _weld(V, S)
         elif ext in MESHIO_FORMATS:

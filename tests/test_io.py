@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial import cKDTree
 
+from dec import SimplicialComplex
 from dec import primitives as P
 from dec.primitives import kuhn_grid
 from meshing.io import (
@@ -237,3 +238,52 @@ def test_open3d_level_set(tets):
         open3d_level_set(V, T, np.where(np.arange(len(V)) == 2, np.nan, phi))
     with pytest.raises(ValueError, match="shape"):
         open3d_level_set(V, T, phi[:-1])
+
+
+# ---------------------------------------------------------------- malformed files (issue 12)
+_PLY_HEAD = ("ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float {y}\n"
+             "property float z\nelement face 2\nproperty list uchar int vertex_indices\n"
+             "end_header\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n")
+MALFORMED = {
+    # each crashed libigl's reader (double free, SIGSEGV) or was read wrongly
+    "mixed.ply": (_PLY_HEAD.format(y="y") + "3 0 1 2\n4 0 1 2 3\n", "same simplex"),
+    "w.ply": (_PLY_HEAD.format(y="w") + "3 0 1 2\n3 0 1 3\n", "x, y and z"),
+    "short.obj": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\nf 1\nf 1 2 3\n", "a face with 1"),
+    "float.obj": ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1.7 2 3\n", "not an integer index"),
+    "bad.off": ("OFF\n3 1 0\n0 0 0\n1 0 0\nzz\n3 0 1 2\n", "a vertex needs"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(MALFORMED))
+def test_malformed_files_exit_2_in_one_line_without_crash(tmp_path, name):
+    import subprocess
+    import sys
+
+    text, fragment = MALFORMED[name]
+    path = tmp_path / name
+    path.write_text(text)
+    res = subprocess.run([sys.executable, "-m", "hodge.cli", "topology", str(path)],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2, (res.returncode, res.stderr)     # not -6 / -11: no crash
+    assert res.stdout == "" and len(res.stderr.strip().splitlines()) == 1
+    assert fragment in res.stderr
+
+
+def test_polygons_are_triangulated_and_obj_variants_read(tmp_path):
+    cube = tmp_path / "cube.ply"       # an all-quad cube: 12 triangles, a sphere
+    cube.write_text("ply\nformat ascii 1.0\nelement vertex 8\nproperty float x\n"
+                    "property float y\nproperty float z\nelement face 6\n"
+                    "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n"
+                    "1 1 0\n0 1 0\n0 0 1\n1 0 1\n1 1 1\n0 1 1\n4 0 3 2 1\n4 4 5 6 7\n"
+                    "4 0 1 5 4\n4 1 2 6 5\n4 2 3 7 6\n4 3 0 4 7\n")
+    V, S, _ = read_mesh(cube)
+    assert S.shape == (12, 3) and SimplicialComplex(S).betti_numbers() == [1, 0, 1]
+    obj = tmp_path / "v.obj"           # texture indices, negative indices, a quad, comments
+    obj.write_text("# c\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvt 0 0\nf 1/1 2/1 3/1\n"
+                   "f -3 -1 -2\nf 1 2 4 3 # quad\n")
+    V, S, _ = read_mesh(obj)
+    assert sorted(map(sorted, S.tolist())) == [[0, 1, 2], [0, 1, 3], [0, 2, 3], [1, 2, 3]]
+    off = tmp_path / "blank.off"       # a blank line after the header (CGAL's elephant.off)
+    off.write_text("OFF\n\n4 2 0\n0 0 0\n1 0 0\n0 1 0\n1 1 0\n3 0 1 2\n4 0 1 3 2\n")
+    V, S, _ = read_mesh(off)
+    assert len(V) == 4 and S.shape == (3, 3)
