@@ -182,7 +182,10 @@ _OUTPUTS = {
 
 def _out_dir(out_dir, command: str, *inputs):
     """The output directory of ``command``, refusing an output file that is one of the
-    inputs (the outputs of a command never overwrite an input)."""
+    inputs (the outputs of a command never overwrite an input). Existing outputs of the
+    command in it are replaced, each written under a temporary name and renamed
+    (:func:`dec.files.atomic_output`), so a symbolic link there is replaced, never written
+    through."""
     from pathlib import Path
 
     out = Path(out_dir)
@@ -260,7 +263,10 @@ def _write_parts(out_dir, dcp, res, v, *inputs) -> list[str]:
     out = _out_dir(out_dir, "decompose", *inputs)
     parts = {"input": v, "curl_free": res.curl_free, "div_free": res.div_free,
              "harmonic": res.harmonic}
-    np.savez(out / "decomposition.npz", V=V, F=F, f=res.f, g=res.g, **parts)
+    from dec.files import atomic_output
+
+    with atomic_output(out / "decomposition.npz") as tmp:
+        np.savez(tmp, V=V, F=F, f=res.f, g=res.g, **parts)
     sb = dcp.surface_boundary
     edges = dcp.complex.simplices(1)[sb.edge_mask] if sb.n_loops else None
     write_mesh(out / "decomposition.vtu", V, F, cell_data=parts, lines=edges)
@@ -399,7 +405,7 @@ def _print_implicit(title: str, res) -> bool:
 
 
 def _run_implicit(shape: str, resolution, kind: str, seed: int, out_dir,
-                  weights: str = "volume"):
+                  weights: str = "volume", max_memory=None):
     """Band, decomposition and strict-JSON report of the implicit command: ``(res, rep)``."""
     from hodge.implicit import ImplicitDecomposer
     from meshing import shapes as S
@@ -408,6 +414,8 @@ def _run_implicit(shape: str, resolution, kind: str, seed: int, out_dir,
     if shape not in SHAPES:
         raise ValueError(f"unknown shape {shape!r}; choose one of {', '.join(SHAPES)}")
     kwargs = {} if resolution is None else {"resolution": resolution}
+    if max_memory is not None:
+        kwargs["max_memory"] = max_memory
     _stage(f"tetrahedral band around the {shape} level set (marching tets, topology check)")
     band = tet_band(getattr(S, shape)(), **kwargs)
     _stage(f"band operators on {len(band.T)} tets")
@@ -432,7 +440,10 @@ def _write_implicit(out_dir, band, res, v) -> list[str]:
     out = _out_dir(out_dir, "implicit")
     parts = {"input": v, "normal": res.normal, "curl_free": res.curl_free,
              "div_free": res.div_free, "harmonic": res.harmonic, "remainder": res.remainder}
-    np.savez(out / "implicit.npz", V=band.V, T=band.T, values=band.values, **parts)
+    from dec.files import atomic_output
+
+    with atomic_output(out / "implicit.npz") as tmp:
+        np.savez(tmp, V=band.V, T=band.T, values=band.values, **parts)
     write_mesh(out / "implicit_band.vtu", band.V, band.T, cell_data=parts)
     write_mesh(out / "implicit_surface.vtu", band.V0, band.F0,
                cell_data={k: res.surface[k] for k in ("curl_free", "div_free", "harmonic")})
@@ -452,7 +463,7 @@ def _write_implicit(out_dir, band, res, v) -> list[str]:
 
 def cmd_implicit(args) -> int:
     res, rep = _run_implicit(args.shape, args.resolution, args.field_kind, args.seed,
-                             args.out, args.weights)
+                             args.out, args.weights, args.max_memory)
     return _finish(args, rep, res, _print_implicit,
                    f"implicit Helmholtz-Hodge decomposition, {args.shape} level set")
 
@@ -496,8 +507,18 @@ def _add_quiet(p: argparse.ArgumentParser) -> None:
                    help="show the Python traceback on errors")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with the usage error on one line, then the usage on one line (status 2), as
+    every other user error of the command."""
+
+    def error(self, message: str):
+        usage = " ".join(self.format_usage().split())
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())}\n{usage} "
+                     f"(see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="hodge",
         description="Discrete exterior calculus and topology-checked Helmholtz-Hodge "
                     "decompositions.")
@@ -555,6 +576,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="inner product weights: the report's tet volumes (default) or the "
                         "level-set area per tet (converges under refinement; "
                         "docs/implicit.md); --metric is the former name")
+    p.add_argument("--max-memory", metavar="SIZE",
+                   help="memory budget of the band, e.g. 8G or 500M (default: the available "
+                        "memory); a larger estimate is refused before anything is allocated, "
+                        "naming the largest resolution that fits")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--out", metavar="DIR",
                    help="write the parts (npz, vtu) and a picture (png) to DIR")

@@ -76,7 +76,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from dec import TopologyError
-from dec._validate import as_field
+from dec._validate import as_field, as_int, as_real
 from dec.geometry import TINY, VANISH_RTOL, tangent_frames, triangle_areas
 from dec.projection import (
     Check,
@@ -175,9 +175,17 @@ class ImplicitDecomposer(HodgeDecomposer):
             raise TopologyError("the level-set mesh is not a closed orientable surface")
         self.genus = int(top["genus"])
         self.harmonic_method = harmonic
+        max_samples = as_int("max_samples", max_samples, 1)
+        if samples is not None:
+            samples = as_int("samples", samples, 1, max_samples,
+                             why="fields spanning ker H2, at most max_samples")
+        seed = as_int("seed", seed, 0)
+        if cross_check is not None and not isinstance(cross_check, (bool, np.bool_)):
+            raise ValueError(f"cross_check must be True, False or None, got {cross_check!r}")
         self.samples, self.max_samples, self.seed = samples, max_samples, seed
         self.backend = backend
-        self.lam, self.edge_shift = float(lam), float(edge_shift)
+        self.lam = as_real("lam", lam, positive=True)
+        self.edge_shift = as_real("edge_shift", edge_shift, positive=True)
         self.cross_check = cross_check
         V, T, values = band.V, band.T, band.values - band.level
         self.V, self.T, self.values = V, T, values

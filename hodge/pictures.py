@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from dec.files import atomic_output
+
 __all__ = ["plot_parts"]
 
 # smallest side of the 3D box, relative to the largest: a flat mesh still gets a drawable box
@@ -72,6 +74,7 @@ def plot_parts(V, F, parts: dict, path, *, title: str = "", max_arrows: int = 35
     fig.colorbar(sm, cax=cax, label="|part| (shared scale)")
     if title and n > 1:
         fig.suptitle(title, fontsize=13)
-    fig.savefig(path, dpi=110)
+    with atomic_output(path) as tmp:           # temporary name, then rename (dec.files)
+        fig.savefig(tmp, dpi=110)
     plt.close(fig)
     return str(path)

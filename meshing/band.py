@@ -79,6 +79,7 @@ from dec.complex import SimplicialComplex
 from dec.errors import TopologyError
 from dec.geometry import ROUNDOFF_RTOL, tet_interpolant_gradients, tet_signed_volumes
 from dec.primitives import kuhn_grid
+from meshing import memory as mem
 from meshing.marching import LevelSetMesh, _check_inputs, marching_tets
 
 __all__ = ["GUDHI_MAX_TETS", "SNAP", "Band", "band_from_arrays", "tet_band"]
@@ -725,7 +726,7 @@ def _check_box(vals: np.ndarray, level: float, lo: np.ndarray, hi: np.ndarray) -
 def tet_band(phi, resolution: int | None = None, bounds=None, level: float = 0.0,
              width: float | None = None, rings: int = 0, *, snap: float | bool = SNAP,
              genus: int | None = None, check: bool = True, betti: str = "auto",
-             lipschitz=None, narrow: bool = True) -> Band:
+             lipschitz=None, narrow: bool = True, max_memory=None) -> Band:
     r"""Tetrahedral band around the level set :math:`\{\phi = \ell\}` on a Kuhn grid, checked.
 
     Parameters
@@ -763,6 +764,12 @@ def tet_band(phi, resolution: int | None = None, bounds=None, level: float = 0.0
     narrow : bool, default True
         Use that narrow-band sampling when a Lipschitz bound is known (False: evaluate phi at
         every grid vertex).
+    max_memory : int or str, optional
+        Memory budget in bytes (or ``"8G"``, ``"500M"``); default: the memory available now.
+        Before anything is allocated, the band's peak memory is estimated
+        (:mod:`meshing.memory`: grid vertices and band tets, the latter extrapolated from a
+        probe band at resolution 32) and a request above the budget is refused with the
+        estimate and the largest resolution that fits. ``float("inf")`` disables the guard.
 
     Returns
     -------
@@ -774,6 +781,8 @@ def tet_band(phi, resolution: int | None = None, bounds=None, level: float = 0.0
         Non-callable ``phi``, bad ``resolution``/``bounds``/``level``/``rings``/``width``, NaN or
         inf returned by ``phi`` (naming the point), a level set absent from the box or reaching
         its boundary.
+    meshing.memory.MemoryBudgetError
+        (a ValueError) The estimated memory exceeds ``max_memory``.
     dec.TopologyError
         The band, its boundary or the level-set mesh have the wrong topology (the message says
         which numbers differ and what to change).
@@ -827,6 +836,9 @@ def tet_band(phi, resolution: int | None = None, bounds=None, level: float = 0.0
         lipschitz = _real_arg("lipschitz", lipschitz, positive=True)
     if not narrow:
         lipschitz = None
+    _check_memory(max_memory, resolution, size, lambda r: tet_band(
+        phi, r, b, level, width, rings, snap=snap, check=False, lipschitz=lipschitz,
+        narrow=narrow, max_memory=float("inf")), width is not None)
     vals, n_evals = _sample_grid(phi, lo, step, cells, level, lipschitz,
                                  0.0 if width is None else width, rings)
     if lipschitz is not None and not (vals.max() >= level > vals.min()):
@@ -870,6 +882,54 @@ def tet_band(phi, resolution: int | None = None, bounds=None, level: float = 0.0
     if check:
         band.check_topology()
     return band
+
+
+def _grid_vertices(size: np.ndarray, resolution: int) -> int:
+    """Grid vertices of the box ``size`` at ``resolution`` cubes along its longest side."""
+    cells = np.maximum(1, np.ceil(size / (float(size.max()) / resolution) - _CELL_ROUNDING))
+    return int(np.prod(cells + 1))
+
+
+PROBE_RESOLUTION = 32   # the coarse band whose tet count is extrapolated
+UNGUARDED_RESOLUTION = 64  # up to here (peak <= 160 MiB on the built-in shapes) no probe
+
+
+def _check_memory(max_memory, resolution: int, size: np.ndarray, probe, thick: bool) -> None:
+    """Refuse a band whose estimated peak memory (:mod:`meshing.memory`) exceeds the budget,
+    naming the estimate and the largest resolution that fits."""
+    if max_memory is not None and max_memory == float("inf"):
+        return
+    if max_memory is None and resolution <= UNGUARDED_RESOLUTION:
+        return
+    budget = mem.available_memory() if max_memory is None else mem.parse_size(max_memory)
+    r0 = min(PROBE_RESOLUTION, resolution)
+    try:
+        tets0 = len(probe(r0).T)
+    except ValueError:          # no band at the probe's resolution: count the grid only
+        tets0 = 0
+    power = 3 if thick else 2
+
+    def tets(r: int) -> float:
+        return tets0 * (r / r0) ** power
+
+    def estimate(r: int) -> float:
+        return mem.GRID_BYTES * _grid_vertices(size, r) + mem.TET_BYTES * tets(r)
+
+    need = estimate(resolution)
+    if need <= budget:
+        return
+    lo, hi = 1, resolution           # largest r with estimate(r) <= budget, by bisection
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if estimate(mid) <= budget else (lo, mid)
+    fits = (f"the largest resolution that fits is about {lo}" if lo >= 2 else
+            "no resolution fits")
+    raise mem.MemoryBudgetError(
+        f"resolution {resolution} needs about {mem.format_bytes(need)} "
+        f"({_grid_vertices(size, resolution):.3g} grid vertices, about {tets(resolution):.3g} "
+        f"band tets) but the budget is {mem.format_bytes(budget)} ("
+        f"{'max_memory' if max_memory is not None else 'available memory'}); {fits}, or "
+        "raise max_memory (--max-memory)")
 
 
 # =============================================================================== user meshes

@@ -34,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from dec._validate import as_field, as_index_array, as_points
+from dec.files import atomic_output
 
 __all__ = [
     "MeshReadError",
@@ -402,6 +403,10 @@ def _check_mesh(V, S, name: str = "S", widths=(3, 4)) -> tuple[np.ndarray, np.nd
 def write_mesh(path, V, S, *, cell_data: dict | None = None, lines=None) -> None:
     """Write a triangle or tet mesh (and optional per-cell arrays) with meshio or libigl.
 
+    The file is written under a temporary name in the same directory and renamed into place
+    (:func:`dec.files.atomic_output`): a failed write leaves an existing file intact, and a
+    ``path`` that is a symbolic link is replaced, its target never written.
+
     Parameters
     ----------
     path : str or Path
@@ -446,8 +451,9 @@ def write_mesh(path, V, S, *, cell_data: dict | None = None, lines=None) -> None
         import igl
 
         binary = ext in (".ply", ".stl")
-        igl.write_triangle_mesh(os.fspath(path), Vc, Sc, encoding=igl.FileEncoding.Binary
-                                if binary else igl.FileEncoding.Ascii)
+        with atomic_output(path) as tmp:       # temporary name, then rename (dec.files)
+            igl.write_triangle_mesh(os.fspath(tmp), Vc, Sc, encoding=igl.FileEncoding.Binary
+                                    if binary else igl.FileEncoding.Ascii)
         return
     if ext not in MESHIO_FORMATS:
         if ext not in TRIANGLE_FORMATS:
@@ -467,8 +473,9 @@ def write_mesh(path, V, S, *, cell_data: dict | None = None, lines=None) -> None
         data = {k: [v[0], np.zeros((len(L),) + v[0].shape[1:], dtype=v[0].dtype)]
                 for k, v in data.items()}
         data["line"] = [np.zeros(len(Sc)), np.ones(len(L))]
-    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
-        meshio.write(os.fspath(path), meshio.Mesh(Vc, cells, cell_data=data),
+    with atomic_output(path) as tmp, contextlib.redirect_stdout(io.StringIO()), \
+            contextlib.redirect_stderr(io.StringIO()):
+        meshio.write(os.fspath(tmp), meshio.Mesh(Vc, cells, cell_data=data),
                      file_format=_MESHIO_WRITE[ext])
 
 
