@@ -9,8 +9,13 @@ import numpy as np
 
 
 def as_index_array(a, name: str, *, width: int | None = None, min_width: int = 1) -> np.ndarray:
-    """Return a read-only int64 copy of a 2D index array, checked for shape and dtype."""
-    arr = np.asarray(a)
+    """Return a read-only int64 copy of a 2D index array, checked for shape and dtype.
+
+    Entries must fit in int64. Integers beyond it (Python ints, or uint64 values >= 2**63,
+    which numpy would otherwise turn into float64 or wrap to negative numbers) are refused
+    with a message naming the first one.
+    """
+    arr = _exact_integers(a, name)
     if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.integer) or arr.size == 0):
         if np.issubdtype(arr.dtype, np.floating) and arr.size and np.all(np.isfinite(arr)) \
                 and np.all(arr == np.round(arr)):
@@ -30,6 +35,41 @@ def as_index_array(a, name: str, *, width: int | None = None, min_width: int = 1
         raise ValueError(f"{name} has a negative vertex index in row {row}: {out[row].tolist()}")
     out.setflags(write=False)
     return out
+
+
+_INT64_MAX = int(np.iinfo(np.int64).max)
+
+
+def _exact_integers(a, name: str) -> np.ndarray:
+    """``np.asarray(a)``, except that integers numpy cannot hold exactly in int64 are caught.
+
+    ``np.asarray([[0, 2**63]])`` is float64 (precision lost), ``[[0, 2**64]]`` is an object
+    array, and a uint64 array above ``2**63 - 1`` would wrap on conversion to int64. An input
+    made only of integers that all fit in int64 comes back as int64; one with an integer
+    outside int64 raises ``ValueError``; anything else is returned as numpy made it (the
+    caller's dtype checks then apply). The element loop runs only for object arrays and for
+    non-array input that numpy made floating (never for an integer ndarray).
+    """
+    arr = np.asarray(a)
+    if arr.dtype.kind == "u" and arr.size and int(arr.max()) > _INT64_MAX:
+        flat = int(np.argmax(arr.reshape(-1) > _INT64_MAX))
+        raise ValueError(f"{name} has an integer outside the int64 range: "
+                         f"{int(arr.reshape(-1)[flat])} (entries must be in [0, 2**63 - 1])")
+    if arr.dtype == object or (arr.dtype.kind == "f" and not isinstance(a, np.ndarray)):
+        try:
+            obj = np.asarray(a, dtype=object)
+        except (TypeError, ValueError):  # pragma: no cover - numpy accepted it above
+            return arr
+        flat = obj.reshape(-1)
+        if not flat.size or not all(isinstance(x, (int, np.integer))
+                                    and not isinstance(x, (bool, np.bool_)) for x in flat):
+            return arr
+        big = next((int(x) for x in flat if not -_INT64_MAX - 1 <= int(x) <= _INT64_MAX), None)
+        if big is not None:
+            raise ValueError(f"{name} has an integer outside the int64 range: {big} "
+                             "(entries must be in [0, 2**63 - 1])")
+        arr = np.array([int(x) for x in flat], dtype=np.int64).reshape(obj.shape)
+    return arr
 
 
 def _require_real(arr: np.ndarray, name: str) -> None:

@@ -19,10 +19,22 @@ Conventions (written once, in ``docs/conventions.md``):
   ``i``-th (sorted) vertex; ``d(j) = boundary(j+1).T`` so that :math:`d_{j+1} d_j = 0` exactly
   (integer entries stored as float64).
 
-Lookup uses an integer key per simplex: ``key_0(v) = v`` and
-``key_j(v_0..v_j) = rank_{j-1}(v_0..v_{j-1}) * N + v_j`` with ``N`` one more than the largest
-vertex label and ``rank`` the lexicographic position; keys sort like the simplices and stay far
-below 2**63 for any complex that fits in memory.
+Vertex labels are any integers in ``[0, 2**63 - 1]`` (not necessarily contiguous: a mesh
+subset, node ids of a graph, hashes). Internally every vertex is replaced by its *row*
+``r(v)``, its position in the sorted labels :attr:`SimplicialComplex.vertices` (``0 .. n_0-1``);
+the face keys, the boundary matrices and the gudhi tree of ``betti_numbers`` use rows, and
+every public method speaks labels (``simplices``, ``top_simplices``, ``index``,
+``boundary_faces``, ``to_networkx``, ``to_simplex_tree``...; ``vertex_rows`` and
+``compact=True`` give the rows). When the labels are already ``0 .. n_0-1`` the map is the
+identity and is skipped. Why: gudhi stores vertices as 32-bit ints (a label ``2**32`` became 0 and
+``2**32 - 1`` became -1, a crash), and keys built from raw labels overflow int64 for labels near
+``2**60``. Negative labels are refused: ``-1`` is the "not a simplex" value of
+``index(..., missing="mask")`` and ``points`` is indexed by label.
+
+Lookup uses an integer key per simplex: ``key_0(r) = r`` and
+``key_j(r_0..r_j) = rank_{j-1}(r_0..r_{j-1}) * n_0 + r_j`` on vertex rows, with ``rank`` the
+lexicographic position; keys sort like the simplices and are below ``n_{j-1} * n_0``, far below
+2**63 for any complex that fits in memory.
 """
 
 from __future__ import annotations
@@ -42,6 +54,9 @@ from dec.errors import TopologyError
 
 #: Largest prime coefficient field of gudhi's persistence (products must fit its integers).
 MAX_FIELD = 46337
+#: Largest vertex gudhi's SimplexTree stores exactly (its Vertex_handle is a 32-bit int).
+_GUDHI_MAX_VERTEX = 2**31 - 1
+_INT64_MAX = 2**63 - 1
 
 __all__ = ["SimplicialComplex"]
 
@@ -69,7 +84,9 @@ class SimplicialComplex:
     simplices : (m, k+1) int array, list of int arrays, or gudhi.SimplexTree
         Top simplices (one row each, any vertex order: the order gives the orientation kept in
         :attr:`orientation`). A list of arrays of different widths builds a non-pure complex.
-        The complex is the closure: all faces are added.
+        The complex is the closure: all faces are added. Vertex labels are any integers in
+        ``[0, 2**63 - 1]``, not necessarily contiguous (see :meth:`vertex_rows`). The input
+        is copied, never modified.
     points : (n, d) float array, optional
         Coordinates of the vertices, indexed by vertex label (``points[v]``). Needed only by the
         metric operators (Hodge stars, Laplacians with a metric).
@@ -77,8 +94,9 @@ class SimplicialComplex:
     Raises
     ------
     ValueError
-        Empty input, wrong shape or dtype, negative labels, a simplex with a repeated vertex,
-        a duplicated simplex, labels out of range of ``points``, NaN/inf coordinates.
+        Empty input, wrong shape or dtype, negative labels or labels beyond int64, a simplex
+        with a repeated vertex, a duplicated simplex, labels out of range of ``points``,
+        NaN/inf coordinates.
 
     Examples
     --------
@@ -94,13 +112,19 @@ class SimplicialComplex:
 
     def __init__(self, simplices, *, points=None) -> None:
         given, orientation, top_rows_input = self._read_input(simplices)
+        labels, given = self._compact(given)
         self._dim = max(given)
-        self._given = given
-        labels = np.unique(np.concatenate([g.ravel() for g in given.values()]))
-        self._N = int(labels[-1]) + 1
-        self._contiguous = bool(labels[0] == 0 and len(labels) == self._N)
-        self._rows: list[np.ndarray] = [labels.reshape(-1, 1)]
-        self._keys: list[np.ndarray] = [labels]       # sorted keys per level
+        self._given = given                    # vertex rows, not labels
+        labels.setflags(write=False)
+        #: sorted vertex labels; ``_labels[r]`` is the label of vertex row ``r``
+        self._labels = labels
+        self._N = len(labels)                  # base of the keys (rows are 0 .. N-1)
+        self._label_bound = int(labels[-1]) + 1
+        self._identity = self._label_bound == self._N     # labels are 0 .. N-1
+        self._label_rows: dict[int, np.ndarray] = {}     # simplices(k) in labels, if not identity
+        rows0 = np.arange(self._N, dtype=np.int64)
+        self._rows: list[np.ndarray] = [rows0.reshape(-1, 1)]   # vertex rows per level
+        self._keys: list[np.ndarray] = [rows0]       # sorted keys per level
         self._lex2store: list[np.ndarray | None] = [None]
         n = self._dim
         for k in range(1, n + 1):
@@ -117,8 +141,8 @@ class SimplicialComplex:
                 if dup.size:
                     a, b = sorted((int(order[dup[0]]), int(order[dup[0] + 1])))
                     raise ValueError(
-                        f"simplices rows {a} and {b} are the same simplex {top[a].tolist()}; "
-                        "remove duplicated simplices")
+                        f"simplices rows {a} and {b} are the same simplex "
+                        f"{self._labels[top[a]].tolist()}; remove duplicated simplices")
                 self._rows.append(top)
                 self._keys.append(skeys)
                 self._lex2store.append(order)
@@ -139,10 +163,11 @@ class SimplicialComplex:
         self._points = None
         if points is not None:
             pts = as_points(points, "points")
-            if pts.shape[0] < self._N:
+            if pts.shape[0] < self._label_bound:
                 raise ValueError(
                     f"points has {pts.shape[0]} rows but the largest vertex label is "
-                    f"{self._N - 1}; give one coordinate row per vertex label")
+                    f"{self._label_bound - 1}; give one coordinate row per vertex label "
+                    "(points[v] for label v)")
             self._points = pts
         #: Original node labels when the complex was built by :meth:`from_networkx` from a
         #: graph with labels other than non-negative integers (``node_labels[v]`` is the
@@ -153,6 +178,44 @@ class SimplicialComplex:
         self.filtration: list | None = None
 
     # ------------------------------------------------------------------ input
+    @staticmethod
+    def _compact(given: dict[int, np.ndarray]) -> tuple[np.ndarray, dict[int, np.ndarray]]:
+        """Sorted distinct labels, and the given rows with every label replaced by its row.
+
+        Labels ``0 .. n-1`` (the usual case: rows of ``V``) are returned as they are. Labels
+        below ``4 * entries + 1024`` use a presence table and a prefix sum (O(entries), no
+        sort); larger ones ``np.unique(..., return_inverse=True)``. The map is increasing, so
+        sorted rows stay sorted and orientations are unchanged.
+        """
+        flat = np.concatenate([g.ravel() for g in given.values()])
+        hi = int(flat.max())
+        if hi < 4 * flat.size + 1024:
+            present = np.zeros(hi + 1, dtype=bool)
+            present[flat] = True
+            labels = np.flatnonzero(present).astype(np.int64, copy=False)
+            if len(labels) == hi + 1:
+                return labels, given
+            lut = np.cumsum(present, dtype=np.int64) - 1
+            out = {j: lut[g] for j, g in given.items()}
+        else:
+            labels, inv = np.unique(flat, return_inverse=True)
+            inv = inv.reshape(-1).astype(np.int64, copy=False)
+            out, start = {}, 0
+            for j, g in given.items():
+                out[j] = inv[start: start + g.size].reshape(g.shape)
+                start += g.size
+        return labels.astype(np.int64, copy=False), out
+
+    def _to_rows(self, labels: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Vertex rows of an int64 array of labels (any shape) and a mask of labels that are
+        vertices (rows of non-vertices are 0)."""
+        if self._identity:
+            ok = (labels >= 0) & (labels < self._N)
+            return np.where(ok, labels, 0), ok
+        pos = np.minimum(np.searchsorted(self._labels, labels), self._N - 1)
+        ok = self._labels[pos] == labels
+        return np.where(ok, pos, 0), ok
+
     @staticmethod
     def _read_input(simplices):
         """Return ({dim: sorted rows}, orientation of top rows or None, top kept in input order)."""
@@ -203,16 +266,17 @@ class SimplicialComplex:
 
     # ------------------------------------------------------------------ keys and lookup
     def _lex_rank(self, k: int, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Lexicographic rank of sorted rows at level k, and a mask of rows that exist."""
+        """Lexicographic rank of sorted vertex-row tuples at level k, and a mask of the ones
+        that exist."""
         if k == 0:
             v = rows[:, 0]
-            if self._contiguous:
-                ok = (v >= 0) & (v < self._N)
-                return np.where(ok, v, 0), ok
-            keys = v
-        else:
-            prefix, ok_prefix = self._lex_rank(k - 1, rows[:, :k])
-            keys = prefix * self._N + rows[:, k]
+            ok = (v >= 0) & (v < self._N)
+            return np.where(ok, v, 0), ok
+        prefix, ok_prefix = self._lex_rank(k - 1, rows[:, :k])
+        last = rows[:, k]
+        # a last entry outside 0..N-1 would alias the key of another simplex
+        ok_prefix = ok_prefix & (last >= 0) & (last < self._N)
+        keys = prefix * self._N + last
         skeys = self._keys[k]
         pos = np.searchsorted(skeys, keys)
         pos_c = np.minimum(pos, len(skeys) - 1)
@@ -227,7 +291,17 @@ class SimplicialComplex:
             raise RuntimeError("internal error: a face prefix is missing")
         return prefix * self._N + rows[:, k]
 
-    def index(self, k: int, simplices, *, missing: str = "raise") -> np.ndarray:
+    def _find(self, k: int, rows: np.ndarray) -> np.ndarray:
+        """Indices of k-simplices given as sorted vertex-row tuples that all exist (internal:
+        faces of the complex's own simplices; no validation, no label map)."""
+        pos, ok = self._lex_rank(k, rows)
+        if not ok.all():  # pragma: no cover - faces of the complex exist
+            raise RuntimeError(f"internal error: a {k}-face is missing")
+        order = self._lex2store[k]
+        return pos if order is None else order[pos]
+
+    def index(self, k: int, simplices, *, missing: str = "raise",
+              compact: bool = False) -> np.ndarray:
         """Row indices of k-simplices given by their vertices (any order within a row).
 
         Parameters
@@ -235,9 +309,15 @@ class SimplicialComplex:
         k : int
             Dimension of the simplices.
         simplices : (q, k+1) int array
+            Vertex labels (as in :meth:`simplices`), or vertex rows with ``compact=True``.
         missing : {"raise", "mask"}
             ``"raise"`` (default) raises ``KeyError`` naming the first simplex not in the
-            complex; ``"mask"`` returns -1 for those rows.
+            complex; ``"mask"`` returns -1 for those rows (a label that is not a vertex, or a
+            negative entry, makes its row missing).
+        compact : bool, default False
+            The entries are vertex rows ``0 .. n_0-1`` (positions in :attr:`vertices`, the
+            labels of :meth:`vertex_rows` and :meth:`to_simplex_tree` ``(compact=True)``)
+            instead of labels. Same result when the labels are ``0 .. n_0-1``.
 
         Returns
         -------
@@ -252,17 +332,25 @@ class SimplicialComplex:
             neg = (arr < 0).any(axis=1)
             out = np.full(len(arr), -1, dtype=np.int64)
             if (~neg).any():
-                out[~neg] = self.index(k, arr[~neg], missing="mask")
+                out[~neg] = self.index(k, arr[~neg], missing="mask", compact=compact)
             return out
-        rows = as_index_array(arr, "simplices", width=k + 1)
-        rows = np.sort(rows, axis=1)
-        pos, ok = self._lex_rank(k, rows)
+        labels = as_index_array(arr, "simplices", width=k + 1)
+        labels = np.sort(labels, axis=1)
+        if compact or self._identity:
+            rows = labels
+            pos, ok = self._lex_rank(k, rows)
+        else:
+            rows, vok = self._to_rows(labels)   # increasing map: rows stay sorted
+            pos, ok = self._lex_rank(k, rows)
+            ok &= vok.all(axis=1)
         order = self._lex2store[k]
         idx = pos if order is None else order[pos]
         if not ok.all():
             if missing == "raise":
                 bad = int(np.nonzero(~ok)[0][0])
-                raise KeyError(f"{rows[bad].tolist()} is not a {k}-simplex of the complex")
+                what = "vertex rows " if compact and not self._identity else ""
+                raise KeyError(f"{what}{labels[bad].tolist()} is not a {k}-simplex of the "
+                               "complex")
             idx = np.where(ok, idx, -1)
         return idx.astype(np.int64)
 
@@ -279,8 +367,9 @@ class SimplicialComplex:
 
     @property
     def vertices(self) -> np.ndarray:
-        """Vertex labels, sorted (read-only int64 array)."""
-        return self._rows[0][:, 0]
+        """Vertex labels, sorted (read-only int64 array); ``vertices[r]`` is the label of
+        vertex row ``r``."""
+        return self._labels
 
     @property
     def points(self) -> np.ndarray | None:
@@ -296,7 +385,7 @@ class SimplicialComplex:
     def top_simplices(self) -> np.ndarray:
         """Top simplices with the input orientation (sorted rows with the first two vertices
         swapped where :attr:`orientation` is -1)."""
-        rows = np.array(self._rows[self._dim])
+        rows = np.array(self.simplices(self._dim))
         if rows.shape[1] > 1:
             neg = self._orientation < 0
             rows[neg, 0], rows[neg, 1] = rows[neg, 1].copy(), rows[neg, 0].copy()
@@ -308,7 +397,23 @@ class SimplicialComplex:
             raise ValueError(f"dimension k must be an integer in [{lo}, {hi}], got {k!r}")
 
     def simplices(self, k: int) -> np.ndarray:
-        """(n_k, k+1) int64 array of k-simplices, each row sorted (read-only)."""
+        """(n_k, k+1) int64 array of k-simplices as vertex labels, each row sorted
+        (read-only)."""
+        self._check_k(k)
+        if self._identity:
+            return self._rows[k]
+        if k not in self._label_rows:
+            out = self._labels[self._rows[k]]
+            out.setflags(write=False)
+            self._label_rows[k] = out
+        return self._label_rows[k]
+
+    def vertex_rows(self, k: int) -> np.ndarray:
+        """(n_k, k+1) int64 array of k-simplices as vertex rows ``0 .. n_0-1`` (positions in
+        :attr:`vertices`), each row sorted (read-only): ``vertices[vertex_rows(k)]`` is
+        ``simplices(k)``. The same array as :meth:`simplices` when the labels are
+        ``0 .. n_0-1``. Use it for anything that stores vertices in 32 bits (gudhi) or
+        sizes arrays by the largest label."""
         self._check_k(k)
         return self._rows[k]
 
@@ -342,8 +447,8 @@ class SimplicialComplex:
                 m = len(S)
                 rows, cols, vals = [], [], []
                 for i in range(k + 1):
-                    face = np.delete(S, i, axis=1)
-                    rows.append(self.index(k - 1, face))
+                    face = np.delete(S, i, axis=1)       # sorted rows stay sorted
+                    rows.append(self._find(k - 1, face))
                     cols.append(np.arange(m))
                     vals.append(np.full(m, (-1.0) ** i))
                 vals = np.concatenate(vals)
@@ -384,7 +489,7 @@ class SimplicialComplex:
         self._check_k(j, 0, k - 1)
         S = self._rows[k]
         combos = list(itertools.combinations(range(k + 1), j + 1))
-        cols = np.concatenate([self.index(j, S[:, list(c)]) for c in combos])
+        cols = np.concatenate([self._find(j, S[:, list(c)]) for c in combos])
         rows = np.tile(np.arange(len(S)), len(combos))
         M = sp.csr_matrix((np.ones(len(rows), dtype=np.int64), (rows, cols)),
                           shape=(len(S), self.n_simplices(j)))
@@ -428,7 +533,7 @@ class SimplicialComplex:
                 a["label"] = self.node_labels[v]
         G.add_nodes_from(zip(labels, attrs, strict=True))
         if self._dim >= 1:
-            E = self._rows[1].tolist()
+            E = self.simplices(1).tolist()
             G.add_edges_from((a, b, {"index": i}) for i, (a, b) in enumerate(E))
         return G
 
@@ -528,9 +633,12 @@ class SimplicialComplex:
         ----------
         G : networkx.Graph
             Undirected, no self-loops, no parallel edges (``DiGraph`` and ``MultiGraph`` are
-            refused). If every node is a non-negative integer, the nodes are the vertex
-            labels; otherwise the nodes are relabelled ``0 .. n-1`` in insertion order
-            (``list(G)``) and the original labels are kept in :attr:`node_labels`.
+            refused). If every node is an integer in ``[0, 2**63 - 1]``, the nodes are the
+            vertex labels (of any size); otherwise the nodes are relabelled ``0 .. n-1`` in
+            insertion order (``list(G)``) and the original labels are kept in
+            :attr:`node_labels`. Integer nodes are relabelled too when they carry positions
+            and are sparse (largest node ``>= 4 n + 1024`` for ``n`` nodes): coordinates are
+            indexed by label, and such labels would need an array of ``max + 1`` rows.
         clique_dim : int, default 2
             Largest simplex dimension, ``>= 1``.
         points : (N, d) float array, optional
@@ -580,7 +688,10 @@ class SimplicialComplex:
                 f"{loop[0]!r}; a simplex needs distinct vertices: remove them with "
                 "G.remove_edges_from(list(networkx.selfloop_edges(G)))")
         keep = all(isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
-                   and v >= 0 for v in nodes)
+                   and 0 <= v <= _INT64_MAX for v in nodes)
+        if keep and points is None and int(max(nodes)) >= 4 * len(nodes) + 1024 \
+                and all(G.nodes[v].get("position") is not None for v in nodes):
+            keep = False     # points indexed by such sparse labels would need max + 1 rows
         ids = None if keep else {v: i for i, v in enumerate(nodes)}
         if k == 1:
             cliques = [(v,) for v, deg in G.degree() if deg == 0]
@@ -626,13 +737,28 @@ class SimplicialComplex:
         return out
 
     # ------------------------------------------------------------------ topology
-    def to_simplex_tree(self):
-        """A :class:`gudhi.SimplexTree` holding the maximal simplices (filtration 0)."""
+    def to_simplex_tree(self, *, compact: bool = False):
+        """A :class:`gudhi.SimplexTree` holding the maximal simplices (filtration 0).
+
+        Its vertices are the labels, or with ``compact=True`` the vertex rows ``0 .. n_0-1``
+        (map back with ``vertices[r]``; look up with ``index(..., compact=True)``).
+
+        Raises
+        ------
+        ValueError
+            If ``compact`` is False and a label exceeds ``2**31 - 1``: gudhi stores vertices
+            as 32-bit ints and would silently wrap it (``2**32`` becomes 0) or crash.
+        """
         import gudhi
 
+        if not compact and self._label_bound - 1 > _GUDHI_MAX_VERTEX:
+            raise ValueError(
+                f"the largest vertex label {self._label_bound - 1} does not fit gudhi's 32-bit "
+                f"vertices (at most {_GUDHI_MAX_VERTEX}); use to_simplex_tree(compact=True), "
+                "whose vertices are the rows 0 .. n_0-1 of sc.vertices")
         st = gudhi.SimplexTree()
         for k in range(self._dim, -1, -1):
-            rows = self._rows[k]
+            rows = self._rows[k] if compact else self.simplices(k)
             if k < self._dim:
                 rows = rows[self.coface_count(k) == 0]
             if len(rows):
@@ -658,7 +784,7 @@ class SimplicialComplex:
                              f"coefficient fields), got {field!r}")
         field = int(field)
         if field not in self._betti_cache:
-            st = self.to_simplex_tree()
+            st = self.to_simplex_tree(compact=True)      # any labels: rows fit gudhi's int
             st.compute_persistence(homology_coeff_field=field, min_persistence=-1.0,
                                    persistence_dim_max=True)
             b = list(st.betti_numbers())
@@ -688,8 +814,7 @@ class SimplicialComplex:
     def top_components(self) -> tuple[int, np.ndarray]:
         """Connected components as labels of the top simplices (same numbering as vertices)."""
         ncomp, vlab = self.connected_components()
-        first = self.index(0, self._rows[self._dim][:, :1])
-        return ncomp, vlab[first]
+        return ncomp, vlab[self._rows[self._dim][:, 0]]
 
     @cached_property
     def is_closed(self) -> bool:
@@ -712,13 +837,13 @@ class SimplicialComplex:
             for k in range(n):
                 free = np.nonzero(self.coface_count(k) == 0)[0]
                 if free.size:
-                    s = self._rows[k][free[0]].tolist()
+                    s = self.simplices(k)[free[0]].tolist()
                     return (f"the complex is not pure: {k}-simplex {s} is in no "
                             f"{n}-simplex")
         cc = self.coface_count(n - 1)
         bad = np.nonzero(cc > 2)[0]
         if bad.size:
-            s = self._rows[n - 1][bad[0]].tolist()
+            s = self.simplices(n - 1)[bad[0]].tolist()
             return (f"{n - 1}-simplex {s} lies in {int(cc[bad[0]])} {n}-simplices "
                     f"(a manifold allows at most 2); {bad.size} such face(s)")
         if n > 3:
@@ -729,7 +854,7 @@ class SimplicialComplex:
             ncomp = self._star_components(j)
             bad = np.nonzero(ncomp != 1)[0]
             if bad.size:
-                s = self._rows[j][bad[0]].tolist()
+                s = self.simplices(j)[bad[0]].tolist()
                 what = "vertex" if j == 0 else f"{j}-simplex"
                 return (f"{what} {s} is a pinch point: the {n}-simplices around it form "
                         f"{int(ncomp[bad[0]])} separate fans (its link is not connected)")
@@ -737,16 +862,14 @@ class SimplicialComplex:
             # vertex links must be spheres (chi 2, interior) or discs (chi 1, boundary)
             chi = np.zeros(self.n_simplices(0), dtype=np.int64)
             for k in range(1, n + 1):
-                v = self.index(0, self._rows[k].reshape(-1, 1))
+                v = self._rows[k].reshape(-1)            # vertex rows
                 chi += (-1) ** (k - 1) * np.bincount(v, minlength=len(chi))
             on_bd = np.zeros(len(chi), dtype=bool)
-            bfaces = self._rows[n - 1][cc == 1]
-            if len(bfaces):
-                on_bd[self.index(0, bfaces.reshape(-1, 1))] = True
+            on_bd[self._rows[n - 1][cc == 1].reshape(-1)] = True
             want = np.where(on_bd, 1, 2)
             bad = np.nonzero(chi != want)[0]
             if bad.size:
-                v = int(self._rows[0][bad[0], 0])
+                v = int(self._labels[bad[0]])
                 return (f"vertex {v} has a link of Euler characteristic {int(chi[bad[0]])} "
                         f"(a manifold needs {int(want[bad[0]])}: a "
                         f"{'disc' if on_bd[bad[0]] else 'sphere'})")
@@ -760,7 +883,7 @@ class SimplicialComplex:
         m = len(top)
         combos = list(itertools.combinations(range(n + 1), j + 1))
         C = len(combos)
-        sig = np.stack([self.index(j, top[:, list(c)]) for c in combos], axis=1)  # (m, C)
+        sig = np.stack([self._find(j, top[:, list(c)]) for c in combos], axis=1)  # (m, C)
         corner_key = sig * m + np.arange(m)[:, None]          # (sigma, tau) -> key
         flat = corner_key.ravel()
         order = np.argsort(flat)
@@ -774,7 +897,7 @@ class SimplicialComplex:
         faces = self._rows[n - 1][inner]
         a_list, b_list = [], []
         for c in itertools.combinations(range(n), j + 1):
-            s = self.index(j, faces[:, list(c)])
+            s = self._find(j, faces[:, list(c)])
             a_list.append(order[np.searchsorted(skeys, s * m + t1)])
             b_list.append(order[np.searchsorted(skeys, s * m + t2)])
         a = np.concatenate(a_list) if a_list else np.zeros(0, dtype=np.int64)
@@ -841,7 +964,7 @@ class SimplicialComplex:
         _, lab2 = csgraph.connected_components(G, directed=False)
         clash = np.nonzero(lab2[:m] == lab2[m:])[0]
         if clash.size:
-            s = self._rows[n][clash[0]].tolist()
+            s = self.simplices(n)[clash[0]].tolist()
             return None, (f"the complex is not orientable: no consistent orientation exists "
                           f"around {n}-simplex {s} (e.g. a Moebius strip or Klein bottle)")
         D = sp.csr_matrix((np.ones(len(t1)), (t1, t2)), shape=(m, m))
@@ -873,7 +996,7 @@ class SimplicialComplex:
         signs, why = self._orientation_signs()
         if signs is None:
             raise TopologyError(why)
-        rows = np.array(self._rows[self._dim])
+        rows = np.array(self.simplices(self._dim))
         if rows.shape[1] > 1:
             neg = signs < 0
             rows[neg, 0], rows[neg, 1] = rows[neg, 1].copy(), rows[neg, 0].copy()
@@ -901,7 +1024,7 @@ class SimplicialComplex:
         cc = self.coface_count(n - 1)
         bd = np.nonzero(cc == 1)[0]
         sign = B.data[B.indptr[bd]]
-        rows = np.array(self._rows[n - 1][bd])
+        rows = np.array(self.simplices(n - 1)[bd])
         if rows.shape[1] > 1:
             neg = sign < 0
             rows[neg, 0], rows[neg, 1] = rows[neg, 1].copy(), rows[neg, 0].copy()
@@ -959,7 +1082,7 @@ class SimplicialComplex:
         ncomp, vlab = self.connected_components()
         chi = np.zeros(ncomp, dtype=np.int64)
         for k in range(3):
-            first = self.index(0, self._rows[k][:, :1])
+            first = self._rows[k][:, 0]                   # vertex rows
             chi += (-1) ** k * np.bincount(vlab[first], minlength=ncomp)
         g = (2 - chi) // 2
         if g.sum() != total:  # pragma: no cover - guarded by genus()
