@@ -57,6 +57,8 @@ from dec.geometry import TINY
 __all__ = [
     "GRAM_RANK_TOL",
     "HARMONIC_TOL",
+    "MANY_CHUNK_BYTES",
+    "MANY_CHUNK_MAX",
     "ORTHOGONALITY_TOL",
     "Check",
     "HarmonicCertificate",
@@ -88,6 +90,11 @@ PROBE_MIN = 4
 PROBE_COUNT = 4
 #: Relative eigenvalue of the Gram matrix under which supplied columns count as dependent.
 GRAM_RANK_TOL = 1e-10
+#: Bytes of one block of fields in :meth:`HodgeDecomposer.decompose_many` (the default chunk
+#: size is this over the bytes of one field): 128 MiB, about 5 face fields at 1e6 faces.
+MANY_CHUNK_BYTES = 1 << 27
+#: Most fields per block solve of :meth:`HodgeDecomposer.decompose_many`.
+MANY_CHUNK_MAX = 32
 
 
 def _json_safe(value):
@@ -168,6 +175,19 @@ class InnerProduct:
             hi = lo + ROW_CHUNK
             part = a[lo:hi].T @ (self.diagonal[lo:hi, None] * b[lo:hi])
             out = part if out is None else out + part
+        return out
+
+    def inner_columns(self, a: np.ndarray, b: np.ndarray):
+        """``a_j^T M b_j`` for each column ``j`` of two blocks ``(n, k)`` (a ``(k,)`` array;
+        a number for vectors), summed over row chunks without a block-sized temporary."""
+        if a.ndim == 1:
+            return float(a @ self.apply(b))
+        if self.diagonal is None:
+            return np.einsum("ij,ij->j", a, self.matrix @ b)
+        out = np.zeros(a.shape[1])
+        for lo in range(0, len(b), ROW_CHUNK):
+            hi = lo + ROW_CHUNK
+            out += np.einsum("ij,ij->j", a[lo:hi], self.diagonal[lo:hi, None] * b[lo:hi])
         return out
 
     def norm(self, a: np.ndarray) -> float:
@@ -336,13 +356,17 @@ class HarmonicSpace:
 
     ``basis`` is ``(n, d)`` (columns; the core :math:`M`-orthonormalises it), ``expected_dim``
     the dimension the topology demands (from gudhi's Betti numbers, ``expected_source`` says
-    which), ``method`` how the space was built, ``checks`` the variant's own evidence."""
+    which), ``method`` how the space was built, ``checks`` the variant's own evidence.
+    ``orthonormal=True``: the variant has already M-orthonormalised ``basis`` (and says how
+    it checked that in ``checks``); the core then uses it as it is, without a Gram pass over
+    the basis and a copy of it (2.4 GB each for 101 fields at 1e6 faces)."""
 
     basis: np.ndarray
     expected_dim: int
     expected_source: str
     method: str
     checks: tuple[Check, ...] = ()
+    orthonormal: bool = False
 
 
 @dataclass(frozen=True)
@@ -556,7 +580,10 @@ class ProjectionCore:
             raise ValueError(f"harmonic basis must have shape ({self.inner.n}, d), got "
                              f"{B.shape}")
         supplied = int(B.shape[1])
-        Q, rank = self.inner.orthonormalise(B)
+        if space.orthonormal:
+            Q, rank = B, supplied
+        else:
+            Q, rank = self.inner.orthonormalise(B)
         del B
         if rank:
             sig, U = self._range_components(Q)
@@ -604,6 +631,9 @@ class HodgeDecomposer:
 
     kind = "hodge"
     harmonic_from = "projection"
+    #: For ``harmonic_from = "projection"``: the part that takes the remainder (None: it is
+    #: returned separately as ``remainder``; its size is ``kernel_remainder`` either way).
+    remainder_part: str | None = None
 
     def __init__(self) -> None:
         self.timings: dict[str, float] = getattr(self, "timings", {})
@@ -675,46 +705,170 @@ class HodgeDecomposer:
     def decompose(self, v):
         """Decompose one field; returns the variant's :class:`HodgeDecomposition`."""
         x, info = self._prepare_field(v)
+        return self._decompose_block([x], [info])[0]
+
+    def decompose_many(self, fields, *, chunk_size: int | None = None):
+        r"""Decompose many fields on this discretisation with multi-right-hand-side solves.
+
+        ``fields`` is a stack (an array whose first axis indexes the fields, e.g.
+        ``(n_fields, m, 3)`` face fields for :class:`hodge.Decomposer`; a list or tuple of
+        fields is a stack too), or any other iterable of fields (an iterator, a generator,
+        ``np.load(..., mmap_mode="r")`` frames read lazily). A stack returns a ``list`` of the
+        results; any other iterable returns a *generator* that yields them one by one, in
+        order, reading ``chunk_size`` fields ahead (so a long run keeps only one chunk in
+        memory). Each result is the one :meth:`decompose` gives for that field, to
+        round-off: the fields of a chunk are the columns of one block :math:`X` and every
+        range solves :math:`N P = A^T M X` once for all of them (one pass over each factor
+        instead of one per field), then the checks are computed column by column.
+
+        Per-field reports are those of :meth:`decompose`, except that solver statistics of
+        the block solve (e.g. ``poisson_incompatibility``, ``refinement_steps``) are those of
+        the chunk, ``timings["solve"]`` is the chunk's solve time divided by its number of
+        fields, and ``details["batch_size"]`` is that number.
+
+        ``chunk_size`` (default :meth:`many_chunk_size`: about :data:`MANY_CHUNK_BYTES` per
+        block of fields) bounds the memory: a chunk holds about ``(number of ranges + 5)``
+        blocks of ``chunk_size`` fields, besides the results. Keep in mind that each
+        result holds its parts (a returned list of ``n`` results holds ``n`` of them); for
+        long runs pass an iterator (``iter(stack)``) and keep what you need of each result.
+
+        Raises ``ValueError`` (naming the field) for a field the variant refuses, and for a
+        single field passed where a stack is expected.
+        """
+        if isinstance(fields, (np.ndarray, list, tuple)):
+            return list(self._iter_many(fields, chunk_size))
+        return self._iter_many(fields, chunk_size)
+
+    def many_chunk_size(self, chunk_size: int | None = None) -> int:
+        """Fields per block solve of :meth:`decompose_many`: ``chunk_size`` if given (a
+        positive integer), else :data:`MANY_CHUNK_BYTES` over the bytes of one field, between
+        1 and :data:`MANY_CHUNK_MAX`."""
+        if chunk_size is not None:
+            if isinstance(chunk_size, bool) or not isinstance(chunk_size, (int, np.integer)) \
+                    or chunk_size < 1:
+                raise ValueError(f"chunk_size must be a positive integer, got {chunk_size!r}")
+            return int(chunk_size)
+        per_field = 8 * max(self.inner_product.n, 1)
+        return int(min(MANY_CHUNK_MAX, max(1, MANY_CHUNK_BYTES // per_field)))
+
+    def _iter_many(self, fields, chunk_size):
+        chunk = self.many_chunk_size(chunk_size)
+        xs, infos = [], []
+        for i, v in enumerate(fields):
+            try:
+                x, info = self._prepare_field(v)
+            except ValueError as exc:
+                if i == 0:
+                    self._refuse_single_field(fields)
+                raise ValueError(f"field {i} of the stack: {exc}") from exc
+            xs.append(x)
+            infos.append(info)
+            if len(xs) == chunk:
+                yield from self._decompose_block(xs, infos, batch=True)
+                xs, infos = [], []
+        if xs:
+            yield from self._decompose_block(xs, infos, batch=True)
+
+    def _refuse_single_field(self, fields) -> None:
+        """Raise a clear error when ``fields`` is one field rather than a stack of them."""
+        import warnings
+
+        if not isinstance(fields, np.ndarray):
+            return
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                self._prepare_field(fields)
+        except (ValueError, TypeError):
+            return
+        raise ValueError(f"decompose_many takes a stack of fields (first axis: the fields); "
+                         f"got one field of shape {fields.shape}: use decompose(v), or pass "
+                         "v[None] for a stack of one")
+
+    def _decompose_block(self, xs: list[np.ndarray], infos: list[dict], *,
+                         batch: bool = False) -> list:
+        r"""The decompositions of the prepared fields ``xs`` (1-D, length ``n``), solved as
+        the columns of one ``(n, k)`` block; one result per field, in order.
+
+        Per column ``x`` (vectorised over the block): range parts and potentials, harmonic
+        coefficients :math:`c = H^T M x`, :math:`h` (projection :math:`H c`, or remainder
+        :math:`x - \sum_A P_A x`), remainder :math:`x - \sum_A P_A x - H c`, pairwise
+        orthogonality :math:`|\langle p_a, p_b\rangle_M| / |x|_M^2`, and for
+        ``harmonic_from = "remainder"`` the part of ``h`` off the certified space."""
         core = self.core
         H = self._harmonic_matrix()                     # factors and basis, made once
         cert = self.certificate
+        k = len(xs)
+        n = core.inner.n
+        X = np.empty((n, k)) if k > 1 else xs[0].reshape(n, 1)
+        if k > 1:
+            for j, x in enumerate(xs):
+                X[:, j] = x
         with self._timed("solve"):
-            parts, pots = core.project_ranges(x)
+            parts, pots = core.project_ranges(X)
+        self.timings["solve"] /= k
         t = time.perf_counter()
         ip = core.inner
-        coeffs = ip.inner(H, x) if H.shape[1] else np.zeros(0)
-        h_proj = H @ coeffs if H.shape[1] else np.zeros_like(x)
+        d = H.shape[1]
+        coeffs = ip.inner(H, X) if d else np.zeros((0, k))
+        h_proj = H @ coeffs if d else np.zeros_like(X)
         explained = sum(parts.values())
-        if self.harmonic_from == "remainder":
-            h = x - explained
-        else:
-            h = h_proj
+        h = X - explained if self.harmonic_from == "remainder" else h_proj
         parts["harmonic"] = h
-        remainder = x - explained - h_proj
-        nx = ip.norm(x)
-        den = nx if nx > 0 else 1.0
+        remainder = X - explained - h_proj
+        del explained
+        absorb = self.remainder_part if self.harmonic_from == "projection" else None
+        if absorb is not None:
+            # the remainder (in the complement of the ranges, M-orthogonal to the certified
+            # space) joins the part ``absorb``: the parts then sum to x, and the remainder's
+            # size stays reported as kernel_remainder
+            parts[absorb] = parts[absorb] + remainder
+        nx = np.sqrt(np.clip(ip.inner_columns(X, X), 0.0, None))
+        den = np.where(nx > 0, nx, 1.0)
         names = list(parts)
-        ortho = {f"{a}.{b}": abs(float(ip.inner(parts[a], parts[b]))) / den ** 2
+        ortho = {f"{a}.{b}": np.abs(ip.inner_columns(parts[a], parts[b])) / den ** 2
                  for i, a in enumerate(names) for b in names[i + 1:]}
-        details = dict(info)
-        details["harmonic_coefficients"] = coeffs.tolist()
+        off_norm = None
         if self.harmonic_from == "remainder":
             # the part of the remainder h off the certified space: h - H H^T M h
-            off = h - H @ ip.inner(H, h) if H.shape[1] else h
-            details["harmonic_residual"] = ip.norm(off) / den
-        details.update(self._report_details(x, parts, h))
-        self.timings["checks"] = time.perf_counter() - t
+            off = h - H @ ip.inner(H, h) if d else h
+            off_norm = np.sqrt(np.clip(ip.inner_columns(off, off), 0.0, None))
+            del off
+        # |x - sum of the parts| / |x|, the sum including the harmonic projection H c (for
+        # "remainder" variants: with h replaced by H c, so the sum is not exact by design)
+        recon = (np.linalg.norm(X - sum(parts.values()), axis=0) if absorb is not None else
+                 np.linalg.norm(remainder, axis=0)) / np.maximum(np.linalg.norm(X, axis=0), TINY)
+        kernel = np.sqrt(np.clip(ip.inner_columns(remainder, remainder), 0.0, None)) / den
         solved = [r for r in core.ranges if not isinstance(r, PointwiseRange)]
-        report = HodgeReport(
-            kind=self.kind, parts=tuple(names), inner_product=ip.name,
-            expected_harmonic_dim=cert.expected_dim, harmonic_dim=int(H.shape[1]),
-            orthogonality=ortho,
-            # |x - (range parts + projection onto the certified harmonic space)| / |x|: the
-            # sum is checked with the harmonic part computed independently of the ranges
-            reconstruction_residual=float(np.linalg.norm(remainder)
-                                          / max(float(np.linalg.norm(x)), TINY)),
-            kernel_remainder=ip.norm(remainder) / den,
-            backend=solved[0].backend if solved else None,
-            solvers={r.name: {"backend": r.backend, "nbytes": r.nbytes} for r in solved},
-            timings=dict(self.timings), certificate=cert, details=details)
-        return self._make_result(parts, pots, remainder, report, x)
+        solvers = {r.name: {"backend": r.backend, "nbytes": r.nbytes} for r in solved}
+        checks_time = time.perf_counter() - t
+        out = []
+        for j in range(k):
+            t = time.perf_counter()
+            x = xs[j]
+            parts_j = {name: np.ascontiguousarray(p[:, j]) for name, p in parts.items()}
+            pots_j = {name: np.ascontiguousarray(p[:, j]) for name, p in pots.items()}
+            rem_j = (np.zeros(n) if absorb is not None else
+                     np.ascontiguousarray(remainder[:, j]))
+            details = dict(infos[j])
+            details["harmonic_coefficients"] = coeffs[:, j].tolist()
+            if off_norm is not None:
+                details["harmonic_residual"] = float(off_norm[j] / den[j])
+            details.update(self._report_details(x, parts_j, parts_j["harmonic"]))
+            if batch:
+                details["batch_size"] = k
+            self.timings["checks"] = checks_time / k + time.perf_counter() - t
+            report = HodgeReport(
+                kind=self.kind, parts=tuple(names), inner_product=ip.name,
+                expected_harmonic_dim=cert.expected_dim, harmonic_dim=int(d),
+                orthogonality={key: float(val[j]) for key, val in ortho.items()},
+                # |x - (range parts + projection onto the certified harmonic space)| / |x|:
+                # the sum is checked with the harmonic part computed independently of the
+                # ranges
+                reconstruction_residual=float(recon[j]),
+                kernel_remainder=float(kernel[j]),
+                backend=solved[0].backend if solved else None,
+                solvers=solvers, timings=dict(self.timings), certificate=cert,
+                details=details)
+            out.append(self._make_result(parts_j, pots_j, rem_j, report, x))
+        return out
