@@ -252,6 +252,25 @@ def _read_off(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return np.array(verts, dtype=np.float64).reshape(-1, 3), _polygons(path, faces)
 
 
+def _ply_header_end(path: Path) -> None:
+    """Refuse a PLY file whose header has no ``end_header`` line.
+
+    meshio reads the header with ``readline().decode().strip()`` and skips blank lines until
+    the next significant one, which never comes at the end of the file: a truncated header
+    made it loop forever. The lines are read here the same way, so meshio reaches the line
+    found here (or raises earlier, e.g. on a line that is not UTF-8)."""
+    with open(path, "rb") as fh:
+        for raw in fh:
+            try:
+                line = raw.decode().strip()
+            except UnicodeDecodeError:
+                return                                  # meshio raises on this line too
+            if line == "end_header":
+                return
+    raise MeshReadError(f"{path}: could not read as a mesh (the PLY header has no "
+                        "'end_header' line)")
+
+
 def _sniff_triangle_file(path: Path, ext: str) -> None:
     """Cheap checks before a file is parsed: not empty, and (OFF, PLY, STL) a header whose
     element counts fit in the file size, so that a two-line file declaring 1e9 vertices is
@@ -275,6 +294,7 @@ def _sniff_triangle_file(path: Path, ext: str) -> None:
     elif ext == ".ply":
         if not head.startswith(b"ply"):
             raise MeshReadError(f"{path}: could not read as a mesh (no 'ply' magic number)")
+        _ply_header_end(path)
         lines = head.split(b"end_header")[0].splitlines()
         ascii_ = any(line.split()[:2] == [b"format", b"ascii"] for line in lines if line.split())
         need = 0
@@ -330,43 +350,47 @@ def read_mesh(path) -> tuple[np.ndarray, np.ndarray, dict]:
     ext = path.suffix.lower()
     cell_data: dict[str, np.ndarray] = {}
     try:
-        if ext in TRIANGLE_FORMATS:
-            # parsed in Python (OBJ, OFF) or by meshio (PLY, STL), never by libigl's C++
-            # reader, which aborts the process on malformed files (double free, SIGSEGV)
-            _sniff_triangle_file(path, ext)
-            if ext == ".obj":
-                V, S = _read_obj(path)
-            elif ext == ".off":
-                V, S = _read_off(path)
-            else:
+        # NaN/inf and overflow are refused below by name; numpy's warnings about them
+        # (a signalling NaN in a float32 cast, 1e400 parsed) would be stray output
+        with np.errstate(all="ignore"):
+            if ext in TRIANGLE_FORMATS:
+                # parsed in Python (OBJ, OFF) or by meshio (PLY, STL), never by libigl's C++
+                # reader, which aborts the process on malformed files (double free, SIGSEGV)
+                _sniff_triangle_file(path, ext)
+                if ext == ".obj":
+                    V, S = _read_obj(path)
+                elif ext == ".off":
+                    V, S = _read_off(path)
+                else:
+                    m = _meshio_read(path, ext)
+                    V = np.asarray(m.points, dtype=np.float64)
+                    if V.ndim != 2 or V.shape[1] != 3:
+                        raise MeshReadError(f"{path}: could not read as a mesh (vertices need "
+                                            f"x, y and z; got coordinates of shape {V.shape})")
+                    S = _triangulate(path, [(c.type, np.asarray(c.data)) for c in m.cells])
+                if ext == ".stl" and len(S):
+                    V, S = _weld(V, S)
+            elif ext in MESHIO_FORMATS:
+                if path.stat().st_size == 0:
+                    raise MeshReadError(f"{path}: empty mesh (the file is empty)")
                 m = _meshio_read(path, ext)
                 V = np.asarray(m.points, dtype=np.float64)
-                if V.ndim != 2 or V.shape[1] != 3:
-                    raise MeshReadError(f"{path}: could not read as a mesh (vertices need "
-                                        f"x, y and z; got coordinates of shape {V.shape})")
-                S = _triangulate(path, [(c.type, np.asarray(c.data)) for c in m.cells])
-            if ext == ".stl" and len(S):
-                V, S = _weld(V, S)
-        elif ext in MESHIO_FORMATS:
-            if path.stat().st_size == 0:
-                raise MeshReadError(f"{path}: empty mesh (the file is empty)")
-            m = _meshio_read(path, ext)
-            V = np.asarray(m.points, dtype=np.float64)
-            if V.ndim == 2 and V.shape[1] == 2:
-                V = np.hstack([V, np.zeros((len(V), 1))])
-            blocks: dict[str, list[int]] = {}
-            for i, cb in enumerate(m.cells):
-                blocks.setdefault(cb.type, []).append(i)
-            kind = "tetra" if "tetra" in blocks else "triangle" if "triangle" in blocks else None
-            if kind is None:
-                raise MeshReadError(f"{path}: no triangle or tetra cells "
-                                    f"(found {sorted(blocks) or 'none'})")
-            S = np.vstack([np.asarray(m.cells[i].data) for i in blocks[kind]]).astype(np.int64)
-            for name, arrays in m.cell_data.items():
-                cell_data[name] = np.concatenate([np.asarray(arrays[i]) for i in blocks[kind]])
-        else:
-            raise MeshReadError(f"{path}: unsupported extension {ext!r}; use one of "
-                                f"{', '.join(TRIANGLE_FORMATS + MESHIO_FORMATS)}")
+                if V.ndim == 2 and V.shape[1] == 2:
+                    V = np.hstack([V, np.zeros((len(V), 1))])
+                blocks: dict[str, list[int]] = {}
+                for i, cb in enumerate(m.cells):
+                    blocks.setdefault(cb.type, []).append(i)
+                kind = "tetra" if "tetra" in blocks else \
+                    "triangle" if "triangle" in blocks else None
+                if kind is None:
+                    raise MeshReadError(f"{path}: no triangle or tetra cells "
+                                        f"(found {sorted(blocks) or 'none'})")
+                S = np.vstack([np.asarray(m.cells[i].data) for i in blocks[kind]]).astype(np.int64)
+                for name, arrays in m.cell_data.items():
+                    cell_data[name] = np.concatenate([np.asarray(arrays[i]) for i in blocks[kind]])
+            else:
+                raise MeshReadError(f"{path}: unsupported extension {ext!r}; use one of "
+                                    f"{', '.join(TRIANGLE_FORMATS + MESHIO_FORMATS)}")
     except MeshReadError:
         raise
     except Exception as exc:  # a library's own parse error: report it in one line

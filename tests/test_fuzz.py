@@ -1,0 +1,183 @@
+"""Fuzzing the mesh readers and the ``hodge`` command (issue 12: bad input never crashes,
+never lies, never destroys a file).
+
+Every case runs in a forked child (``tests/fuzzing.py``): a crash or an abort is a failed
+case, not a dead test runner; a hang is killed by the per-case timeout. 500 byte-mutated
+files per format (OBJ, OFF, ASCII and binary PLY, ASCII and binary STL) go through
+:func:`meshing.io.read_mesh` and 240 through ``hodge topology|decompose|repair``, with the
+answers of exit 0 checked against an independent GF(2) rank computation (see the module
+docstring of ``fuzzing``). ``benchmarks/fuzz.py`` runs the same machinery longer.
+"""
+
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+from fuzzing import (
+    FAILURES,
+    READER_FORMATS,
+    Case,
+    format_table,
+    gf2_rank,
+    independent_topology,
+    make_cases,
+    run_cases,
+    seed_files,
+    tally,
+)
+
+JOBS = 2
+N_PER_FORMAT = 500
+N_CLI = 240
+
+
+def _failures(outcomes):
+    bad = [o for o in outcomes if o.outcome in FAILURES]
+    return "\n".join(f"{o.outcome}: {o.case.label} {' '.join(o.case.argv)}: {o.detail[:400]}"
+                     for o in bad[:20])
+
+
+# ------------------------------------------------------------------ the independent check
+
+
+def test_gf2_rank_small_matrices():
+    assert gf2_rank(np.zeros((3, 4), dtype=bool)) == 0
+    assert gf2_rank(np.eye(5, dtype=bool)) == 5
+    # rows 1+2 = row 3 over GF(2) (over the rationals the rank is 3)
+    A = np.array([[1, 1, 0], [0, 1, 1], [1, 0, 1]], dtype=bool)
+    assert gf2_rank(A) == 2 and np.linalg.matrix_rank(A.astype(float)) == 3
+    rng = np.random.default_rng(0)
+    for shape in ((7, 13), (40, 9), (70, 70)):
+        B = rng.random(shape) < 0.3
+        C = B.copy()
+        C[-1] = C[0] ^ C[1]                           # a dependent row
+        assert gf2_rank(C) <= min(shape) and gf2_rank(C) == gf2_rank(C.T)
+        assert gf2_rank(np.vstack([C, C])) == gf2_rank(C)
+
+
+@pytest.mark.parametrize("name, betti", [("tetrahedron", [1, 0, 1]), ("cube", [1, 0, 1]),
+                                         ("torus", [1, 2, 1])])
+def test_independent_topology_of_the_seeds(name, betti):
+    seed = next(s for s, _ in seed_files("obj") if s.name == name)
+    ind = independent_topology(seed.triangles)
+    assert ind["valid"] and ind["betti"] == betti
+    assert ind["euler"] == betti[0] - betti[1] + betti[2]
+
+
+def test_independent_topology_non_orientable_and_invalid():
+    from dec import primitives as P
+
+    V, F = P.projective_plane()
+    assert independent_topology(F)["betti"] == [1, 1, 1]     # Z/2: RP^2 has b1 = b2 = 1
+    V, F = P.klein_bottle()
+    assert independent_topology(F)["betti"] == [1, 2, 1]
+    assert not independent_topology([[0, 1, 1], [0, 1, 2]])["valid"]
+    assert independent_topology([[0, 1, 2], [2, 1, 0]])["duplicate"]
+
+
+# ------------------------------------------------------------------ the machinery itself
+
+
+def _segfault():
+    os.kill(os.getpid(), signal.SIGSEGV)
+
+
+def _abort():
+    os.abort()
+
+
+def _hang():
+    while True:
+        time.sleep(0.01)
+
+
+def _prints():
+    print("hello")
+    return {"status": "ok", "problems": [], "topology": {}}
+
+
+def _c_level_write():
+    os.write(2, b"from C\n")                          # below sys.stderr
+    return {"status": "ok", "problems": [], "topology": {}}
+
+
+def _warns():
+    np.float64(1e308) * 10                            # RuntimeWarning: overflow
+    return {"status": "ok", "problems": [], "topology": {}}
+
+
+def _raises():
+    raise RuntimeError("boom")
+
+
+def _exits():
+    raise SystemExit(3)
+
+
+def _fine():
+    return {"status": "ok", "problems": [], "topology": {}}
+
+
+def test_machinery_classifies_every_failure():
+    funcs = [(_segfault, "crash"), (_abort, "crash"), (_hang, "hang"), (_prints, "stray"),
+             (_c_level_write, "stray"), (_warns, "stray"), (_raises, "crash"),
+             (_exits, "crash"), (_fine, "ok")]
+    cases = [Case("call", "obj", b"", f.__name__, func=f, timeout=1.0) for f, _ in funcs]
+    t0 = time.perf_counter()
+    got = [o.outcome for o in run_cases(cases, jobs=JOBS)]
+    assert got == [want for _, want in funcs]
+    assert time.perf_counter() - t0 < 20
+
+
+# ------------------------------------------------------------------ regressions
+
+
+def test_ply_without_end_header_is_refused_not_a_hang():
+    """meshio's PLY header loop never ends at the end of the file (it skips blank lines
+    until a significant one): a truncated header hung ``read_mesh`` forever."""
+    cases = [Case("read", "ply-ascii", data, "truncated header", timeout=10.0)
+             for data in (b"ply\n", b"ply\nformat ascii 1.0\nelement vertex 4\n",
+                          b"ply\nformat ascii 1.0\ncomment end_header\n\n\n")]
+    out = run_cases(cases, jobs=JOBS)
+    assert [o.outcome for o in out] == ["error"] * 3, _failures(out)
+    assert all("end_header" in o.detail for o in out)
+
+
+# ------------------------------------------------------------------ the fuzz runs
+
+
+@pytest.fixture(scope="module")
+def reader_outcomes():
+    cases = make_cases(N_PER_FORMAT, 0, seed=12)
+    t0 = time.perf_counter()
+    out = run_cases(cases, jobs=JOBS)
+    print(f"\n{len(cases)} reader cases in {time.perf_counter() - t0:.1f} s\n"
+          + format_table(tally(out)))
+    return out
+
+
+@pytest.mark.parametrize("fmt", READER_FORMATS)
+def test_reader_fuzz(reader_outcomes, fmt):
+    out = [o for o in reader_outcomes if o.case.fmt == fmt]
+    assert len(out) >= N_PER_FORMAT + 3
+    assert not any(o.outcome in FAILURES for o in out), _failures(out)
+    seeds = [o for o in out if o.case.expect is not None]
+    assert [o.outcome for o in seeds] == ["ok"] * 3, _failures(seeds)
+    counts = tally(out)[fmt]
+    # the mutations reach both sides: some files still read (and are checked), most fail
+    assert counts["ok"] >= 0.03 * len(out) and counts["error"] >= 0.3 * len(out), counts
+
+
+def test_cli_fuzz():
+    cases = make_cases(0, N_CLI, seed=13)
+    t0 = time.perf_counter()
+    out = run_cases(cases, jobs=JOBS)
+    table = tally(out)
+    print(f"\n{len(cases)} CLI cases in {time.perf_counter() - t0:.1f} s\n" + format_table(table))
+    assert len(out) >= 200
+    assert not any(o.outcome in FAILURES for o in out), _failures(out)
+    for cmd in ("topology", "decompose", "repair"):
+        assert table[f"cli {cmd}"]["ok"] >= 3, table     # answers checked for every command
+    assert any(o.case.out_exists for o in out)          # OUT existed: refused, kept
