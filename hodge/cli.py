@@ -326,6 +326,22 @@ def _finish(args, rep: dict, res, printer, title: str) -> int:
 
 SHAPES = ("sphere", "torus", "genus2", "wireframe")
 
+IMPLICIT_EXAMPLES = """\
+examples, one per input kind:
+  built-in shape         hodge implicit --shape genus2 --resolution 40
+  closed triangle mesh   hodge implicit --mesh surface.obj --resolution 48
+  sampled grid, .npz     hodge implicit --sdf grid.npz
+                         (numpy.savez("grid.npz", values=phi_samples, bounds=[lo, hi]))
+  sampled grid, .npy     hodge implicit --sdf values.npy --bounds -2 -2 -1 2 2 1 --genus 1
+  tet field              hodge implicit --mesh surface.obj --field v_tets.npy
+                         (k, 3); run once with --out DIR: DIR/implicit.npz has the band's V, T
+  band-vertex field      hodge implicit --mesh surface.obj --field v_vertices.npy
+                         --field-at vertices        (n, 3); each tet takes its vertices' mean
+  function of points     hodge implicit --sdf grid.npz --field myfield.py:v
+                         (def v(points): return an (m, 3) array; evaluated at tet centroids)
+  in Python              hodge.decompose_implicit(meshing.shapes.mesh_sdf(V, F), v)
+"""
+
 
 def cmd_repair(args) -> int:
     """``hodge repair IN OUT``: a defective triangle mesh made manifold and oriented."""
@@ -404,40 +420,82 @@ def _print_implicit(title: str, res) -> bool:
     })
 
 
-def _run_implicit(shape: str, resolution, kind: str, seed: int, out_dir,
-                  weights: str = "volume", max_memory=None):
-    """Band, decomposition and strict-JSON report of the implicit command: ``(res, rep)``."""
-    from hodge.implicit import ImplicitDecomposer
+def _implicit_surface(shape, mesh, sdf, bounds, genus):
+    """The level-set function of the implicit command and how to name it: a built-in shape, the
+    signed distance of a closed triangle mesh (``--mesh``, expected genus: the mesh's) or a
+    sampled grid (``--sdf``, ``--bounds`` for a ``.npy``, optional ``--genus``)."""
+    from hodge import implicit_inputs as inp
     from meshing import shapes as S
-    from meshing import tet_band
 
+    if sum(x is not None for x in (shape, mesh, sdf)) > 1:
+        raise ValueError("give one surface: --shape, --mesh or --sdf")
+    if bounds is not None and sdf is None:
+        raise ValueError("--bounds is the box of an --sdf .npy grid; the other inputs carry "
+                         "their own")
+    if genus is not None and sdf is None:
+        raise ValueError("--genus is the expected genus of an --sdf grid; a mesh and the "
+                         "built-in shapes know their own")
+    if mesh is not None:
+        _stage(f"reading {mesh} (closed, manifold, orientable; genus; libigl signed distance)")
+        phi = inp.read_mesh_shape(mesh)
+        return phi, {"input": "mesh", "input_path": str(mesh), "mesh_genus": phi.genus}
+    if sdf is not None:
+        _stage(f"reading the sampled grid {sdf}")
+        phi = inp.read_sdf(sdf, bounds, genus=genus)
+        return phi, {"input": "sdf", "input_path": str(sdf)}
+    shape = "torus" if shape is None else shape
     if shape not in SHAPES:
         raise ValueError(f"unknown shape {shape!r}; choose one of {', '.join(SHAPES)}")
-    kwargs = {} if resolution is None else {"resolution": resolution}
-    if max_memory is not None:
-        kwargs["max_memory"] = max_memory
-    _stage(f"tetrahedral band around the {shape} level set (marching tets, topology check)")
-    band = tet_band(getattr(S, shape)(), **kwargs)
+    return getattr(S, shape)(), {"input": "shape"}
+
+
+def _run_implicit(shape, resolution, kind: str, seed: int, out_dir, weights=None,
+                  max_memory=None, *, mesh=None, sdf=None, bounds=None, genus=None,
+                  field=None, field_at: str = "auto"):
+    """Band, decomposition and strict-JSON report of the implicit command: ``(res, rep)``.
+
+    The surface is ``shape`` (a built-in name), ``mesh`` or ``sdf`` (files); the field is the
+    built-in ``kind`` or the file ``field`` (``.npy`` tet or band-vertex values, or
+    ``FILE.py:NAME`` a function of points), read as ``field_at``. ``weights`` None: the
+    decomposer's default."""
+    from hodge import implicit_inputs as inp
+    from hodge.implicit import ImplicitDecomposer
+
+    phi, source = _implicit_surface(shape, mesh, sdf, bounds, genus)
+    if field is None and field_at != "auto":
+        raise ValueError("--field-at says how to read a --field file; the built-in fields are "
+                         "tet fields")
+    user_field = inp.load_field(field) if field is not None else None
+    _stage(f"tetrahedral band around the {phi.name} level set (marching tets, topology check)")
+    band = inp.as_band(phi, resolution=resolution, max_memory=max_memory,
+                       genus=phi.genus if mesh is not None else None)
+    if field is not None:
+        v, info = inp.field_on_band(band, user_field, field_at=field_at)
+        info["field"] = str(field)
     _stage(f"band operators on {len(band.T)} tets")
-    dcp = ImplicitDecomposer(band, weights=weights)
-    _stage("harmonic space (P_H samples of ker H2, Rayleigh-Ritz of L_H)")
-    v = _implicit_field(dcp, kind, seed)
+    dcp = ImplicitDecomposer(band, **({} if weights is None else {"weights": weights}))
+    if field is None:
+        _stage("harmonic space (P_H samples of ker H2, Rayleigh-Ritz of L_H)")
+        v = _implicit_field(dcp, kind, seed)
+        info = {"field": kind, "field_at": "tets"}
     _stage("decomposing the field")
     res = dcp.decompose(v)
-    rep = _decomposition_report(res, {"shape": shape, "field": kind,
+    rep = _decomposition_report(res, {"shape": phi.name, **source, **info,
                                       "band_timings": dict(band.timings)})
     if out_dir:
         _stage(f"writing parts and picture to {out_dir}")
-        rep["written"] = _write_implicit(out_dir, band, res, v)
+        inputs = [p for p in (mesh, sdf, None if field is None else str(field).split(":")[0])
+                  if p is not None]
+        rep["written"] = _write_implicit(out_dir, band, res, v, *inputs)
     return res, rep
 
 
-def _write_implicit(out_dir, band, res, v) -> list[str]:
+def _write_implicit(out_dir, band, res, v, *inputs) -> list[str]:
     import numpy as np
 
     from meshing.io import write_mesh
 
-    out = _out_dir(out_dir, "implicit")
+    out = _out_dir(out_dir, "implicit", *inputs)
     parts = {"input": v, "normal": res.normal, "curl_free": res.curl_free,
              "div_free": res.div_free, "harmonic": res.harmonic, "remainder": res.remainder}
     from dec.files import atomic_output
@@ -463,9 +521,13 @@ def _write_implicit(out_dir, band, res, v) -> list[str]:
 
 def cmd_implicit(args) -> int:
     res, rep = _run_implicit(args.shape, args.resolution, args.field_kind, args.seed,
-                             args.out, args.weights, args.max_memory)
+                             args.out, args.weights, args.max_memory, mesh=args.mesh,
+                             sdf=args.sdf, bounds=args.bounds, genus=args.genus,
+                             field=args.field, field_at=args.field_at)
+    what = {"mesh": f"signed distance of {args.mesh}", "sdf": f"sampled grid {args.sdf}",
+            "shape": f"{rep['shape']} level set"}[rep["input"]]
     return _finish(args, rep, res, _print_implicit,
-                   f"implicit Helmholtz-Hodge decomposition, {args.shape} level set")
+                   f"implicit Helmholtz-Hodge decomposition, {what}")
 
 
 def cmd_demo(args) -> int:
@@ -561,21 +623,52 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_decompose)
     p = sub.add_parser("implicit", help="implicit Helmholtz-Hodge decomposition on a level "
                                         "set (tetrahedral band)",
-                       description="Decompose a tet field on the band around a built-in "
-                                   "level set into normal, curl-free, divergence-free and "
-                                   "harmonic parts (report Section 2), with the band/level-set "
-                                   "topology check and the spectral gap of the harmonic space.")
-    p.add_argument("--shape", choices=SHAPES, default="torus", help="built-in shape "
-                   "(default torus)")
-    p.add_argument("--resolution", type=int, help="cubes along the longest side (default: "
-                   "the shape's own)")
-    p.add_argument("--field-kind", choices=FIELD_KINDS, default="mixed",
-                   help="built-in field (default: mixed)")
+                       formatter_class=argparse.RawDescriptionHelpFormatter,
+                       description="Decompose a tet field on the band around a level set (a\n"
+                                   "built-in shape, the signed distance of your closed\n"
+                                   "triangle mesh, or your sampled grid) into normal,\n"
+                                   "curl-free, divergence-free and harmonic parts (report\n"
+                                   "Section 2), with the band/level-set topology check and\n"
+                                   "the spectral gap of the harmonic space.",
+                       epilog=IMPLICIT_EXAMPLES)
+    surf = p.add_mutually_exclusive_group()
+    surf.add_argument("--shape", choices=SHAPES, default=None, help="built-in shape "
+                      "(default torus)")
+    surf.add_argument("--mesh", metavar="FILE",
+                      help="closed triangle mesh (.obj .off .ply .stl ...): its signed "
+                           "distance (libigl) is phi; the band's genus is checked against "
+                           "the mesh's")
+    surf.add_argument("--sdf", metavar="FILE.npz|FILE.npy",
+                      help="phi sampled on a regular grid, trilinearly interpolated: .npz with "
+                           "arrays 'values' (nx, ny, nz) and 'bounds' (2, 3) (optional "
+                           "'genus'), or a .npy of the values with --bounds; the corner "
+                           "samples sit on the corners of the box")
+    p.add_argument("--bounds", type=float, nargs=6,
+                   metavar=("XMIN", "YMIN", "ZMIN", "XMAX", "YMAX", "ZMAX"),
+                   help="box of an --sdf .npy grid")
+    p.add_argument("--genus", type=int, help="expected genus of the --sdf level set "
+                   "(checked; default: the .npz's 'genus', else only band vs level set)")
+    p.add_argument("--resolution", type=int, help="cubes along the longest side of the box "
+                   "(default: the shape's own; 32 for a mesh; the grid's for --sdf)")
+    fsrc = p.add_mutually_exclusive_group()
+    fsrc.add_argument("--field", metavar="FILE",
+                      help="your field: FILE.npy with (k, 3) values per band tet or (n, 3) "
+                           "per band vertex (for the same input and --resolution; the band's "
+                           "V and T are in implicit.npz of --out), or FILE.py:NAME, a "
+                           "function NAME(points (m, 3)) -> (m, 3) evaluated at tet "
+                           "centroids")
+    fsrc.add_argument("--field-kind", choices=FIELD_KINDS, default="mixed",
+                      help="built-in field (default: mixed)")
+    p.add_argument("--field-at", choices=("auto", "tets", "vertices"), default="auto",
+                   help="how to read --field: by its number of rows (auto, default; tets "
+                        "when the band has as many tets as vertices), per tet, or per band "
+                        "vertex (each tet takes the mean of its 4 vertices; a function is "
+                        "then evaluated at the vertices)")
     p.add_argument("--weights", "--metric", dest="weights", choices=("volume", "surface"),
-                   default="volume",
-                   help="inner product weights: the report's tet volumes (default) or the "
-                        "level-set area per tet (converges under refinement; "
-                        "docs/implicit.md); --metric is the former name")
+                   default=None,
+                   help="inner product weights: the level-set area per tet (converges under "
+                        "refinement) or the report's tet volumes (docs/implicit.md); default "
+                        "that of hodge.ImplicitDecomposer; --metric is the former name")
     p.add_argument("--max-memory", metavar="SIZE",
                    help="memory budget of the band, e.g. 8G or 500M (default: the available "
                         "memory); a larger estimate is refused before anything is allocated, "

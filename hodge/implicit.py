@@ -526,20 +526,45 @@ class ImplicitDecomposer(HodgeDecomposer):
                                      surface)
 
 
-def decompose_implicit(phi_or_band, v=None, **kwargs) -> ImplicitDecomposition:
-    """Decompose ``v`` on a band (or on ``meshing.tet_band(phi)`` for a shape ``phi``).
+def decompose_implicit(phi_or_band, v=None, *, resolution=None, bounds=None, genus=None,
+                       max_memory=None, field_at: str = "auto",
+                       **kwargs) -> ImplicitDecomposition:
+    r"""Decompose ``v`` on a band, or on the band :func:`meshing.tet_band` makes around the
+    zero level set of a shape or function (:mod:`hodge.implicit_inputs`).
 
-    ``v`` is a ``(k, 3)`` tet field, a callable ``v(points)`` evaluated at tet centroids, or
-    None (a random field, seed 0). Keywords go to :class:`ImplicitDecomposer`.
+    Parameters
+    ----------
+    phi_or_band : meshing.Band, meshing.shapes.Shape or callable
+        A band (used as is); a shape: a built-in (``meshing.shapes.torus()``), the signed
+        distance of a closed triangle mesh (``meshing.shapes.mesh_sdf(V, F)``, whose genus the
+        band is checked against), a sampled grid (``meshing.shapes.from_grid(values,
+        bounds)``); or a plain vectorised ``phi(points (n, 3)) -> (n,)``, which needs
+        ``bounds``.
+    v : None, array or callable
+        None: a random ambient field (standard normal, ``seed``, default 0). ``(k, 3)``: one
+        vector per band tet. ``(n, 3)``: one per band vertex; each tet takes the mean of its 4
+        vertices. A callable ``v(points (m, 3)) -> (m, 3)``: evaluated at the tet centroids
+        (at the band vertices, then averaged, with ``field_at="vertices"``); its output is
+        checked (shape, finite).
+    resolution, bounds, genus, max_memory
+        Band options (:func:`meshing.tet_band`); refused with a band, which is already built.
+    field_at : {"auto", "tets", "vertices"}
+        How to read an array ``v``. ``"auto"``: by its number of rows; when the band has as
+        many tets as vertices, as tet values.
+    **kwargs
+        :class:`ImplicitDecomposer` options (``seed`` also seeds the random field).
+
+    Returns
+    -------
+    ImplicitDecomposition
+        Its ``report.details`` also record ``field`` (``"random"``, ``"array"``,
+        ``"callable"``) and ``field_at`` (the reading used).
     """
-    band = phi_or_band
-    if not hasattr(band, "surface"):
-        from meshing import tet_band
+    from hodge.implicit_inputs import as_band, field_on_band
 
-        band = tet_band(phi_or_band)
-    dcp = ImplicitDecomposer(band, **kwargs)
-    if v is None:
-        v = np.random.default_rng(0).standard_normal((len(band.T), 3))
-    elif callable(v):
-        v = np.asarray(v(band.V[band.T].mean(axis=1)), dtype=np.float64)
-    return dcp.decompose(v)
+    band = as_band(phi_or_band, resolution=resolution, bounds=bounds, genus=genus,
+                   max_memory=max_memory)
+    x, info = field_on_band(band, v, field_at=field_at, seed=kwargs.get("seed", 0))
+    res = ImplicitDecomposer(band, **kwargs).decompose(x)
+    res.report.details.update(info)
+    return res
