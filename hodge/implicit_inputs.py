@@ -1,13 +1,14 @@
 r"""The user's own surfaces and fields for the implicit decomposition (issue 11, item 5).
 
 Surfaces (:func:`as_band`): a :class:`meshing.Band`, a :class:`meshing.shapes.Shape` (the
-built-ins, :func:`meshing.shapes.mesh_sdf` of a closed triangle mesh, :func:`meshing.shapes.
-from_grid` of a sampled grid) or a plain callable ``phi(points (n, 3)) -> (n,)`` with
-``bounds``. Files (:func:`read_mesh_shape`, :func:`read_sdf`): a closed triangle mesh, whose
-signed distance (libigl, pseudonormal sign) is the level-set function and whose genus
-(:meth:`dec.SimplicialComplex.genus`) is the genus the band must have; a sampled signed distance
-``.npz`` (keys ``values`` ``(nx, ny, nz)`` and ``bounds`` ``(2, 3)``, optional ``genus``) or a
-``.npy`` grid with the bounds given separately.
+built-ins, :func:`meshing.shapes.mesh_sdf` of a closed triangle mesh,
+:func:`meshing.shapes.from_grid` of a sampled grid) or a plain callable
+``phi(points (n, 3)) -> (n,)`` with ``bounds``. Files (:func:`read_mesh_shape`,
+:func:`read_sdf`): a closed triangle mesh, whose signed distance (libigl, pseudonormal sign)
+is the level-set function and whose genus (:meth:`dec.SimplicialComplex.genus`) is the genus
+the band must have; a sampled signed distance ``.npz`` (keys ``values`` ``(nx, ny, nz)`` and
+``bounds`` ``(2, 3)``, optional ``genus``) or a ``.npy`` grid with the bounds given
+separately.
 
 Fields (:func:`field_on_band`): None (a random ambient field of the given seed), ``(k, 3)``
 values per band tet, ``(n, 3)`` values per band vertex (each tet takes the mean of its four
