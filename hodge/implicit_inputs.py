@@ -120,7 +120,6 @@ def read_mesh_shape(path):
     dec.TopologyError
         An open, non-manifold or non-orientable mesh (the message says which and how to fix it).
     """
-    from dec import SimplicialComplex
     from meshing.io import read_mesh
     from meshing.shapes import mesh_sdf
 
@@ -129,24 +128,15 @@ def read_mesh_shape(path):
     if F.shape[1] != 3:
         raise ValueError(f"{path} is a tet mesh; --mesh needs a closed triangle mesh (e.g. the "
                          "boundary surface of the tets)")
-    sc = SimplicialComplex(F, points=V)
-    what = []
-    if not sc.is_closed:
-        what.append(f"open ({sc.n_boundary_components() if sc.is_pure else '?'} boundary "
-                    "loop(s))")
-    summary = sc.summary()
-    if not summary["manifold"]:
-        what.append("not manifold")
-    elif not summary["orientable"]:
-        what.append("not orientable")
-    if what:
-        raise TopologyError(f"{path}: the signed distance needs a closed, manifold, orientable "
-                            f"triangle mesh; this one is {' and '.join(what)} (hodge repair "
-                            f"{path.name} OUT [--fill-holes] makes it manifold, oriented and "
-                            "closed)")
-    # mesh_sdf takes the genus of the faces, SimplicialComplex(F).genus(), as the shape's
+    # mesh_sdf refuses an open, non-manifold or non-orientable mesh (naming the first bad
+    # simplex) and takes the genus of the faces, SimplicialComplex(F).genus(), as the shape's
     # expected genus: tet_band checks the band's level set against it
-    return mesh_sdf(V, F, name=path.stem)
+    try:
+        return mesh_sdf(V, F, name=path.stem)
+    except TopologyError as exc:
+        raise TopologyError(f"{path}: {exc} (the signed distance needs a closed, manifold, "
+                            f"orientable triangle mesh; hodge repair {path.name} OUT "
+                            "[--fill-holes] makes it manifold, oriented and closed)") from None
 
 
 def check_grid(values, bounds=None, *, level: float = 0.0, name: str = "values") -> np.ndarray:

@@ -236,9 +236,9 @@ def test_cli_input_refusals(files, capsys, tmp_path):
                                               "vertices")
     # open mesh, with the repair hint; tet mesh; missing file
     V, F = P.genus_surface(1)
-    write_mesh(tmp_path / "open.obj", V, F[:-3])
+    write_mesh(tmp_path / "open.obj", V, F[:-1])
     err = run_error(capsys, "--mesh", str(tmp_path / "open.obj"))
-    assert "open (" in err and "hodge repair" in err
+    assert "has a boundary (1 boundary loop(s))" in err and "hodge repair" in err
     Vt, Tt = P.thick_torus(n_major=6, n_minor=4, n_layers=1)
     write_mesh(tmp_path / "tets.vtu", Vt, Tt)
     assert "is a tet mesh" in run_error(capsys, "--mesh", str(tmp_path / "tets.vtu"))
@@ -258,7 +258,7 @@ def test_non_manifold_mesh_refused(tmp_path, capsys):
                   [0, 4, 5], [0, 6, 4], [0, 5, 6], [4, 6, 5]])
     write_mesh(tmp_path / "bowtie.obj", V, F)
     err = run_error(capsys, "--mesh", str(tmp_path / "bowtie.obj"))
-    assert "not manifold" in err and "hodge repair" in err
+    assert "not a manifold: vertex [0] is a pinch point" in err and "hodge repair" in err
 
 
 def test_out_never_overwrites_an_input(files, capsys, tmp_path):
