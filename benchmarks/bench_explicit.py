@@ -5,7 +5,12 @@ tangential boundary condition) of about 1e4, 1e5, 1e6 (and 4e6 with ``--max 4e6`
 operator build, the two factorisations, the harmonic basis (2g solves), the first
 decomposition, each further field, peak memory, and in the same process a plain baseline:
 ``scipy.sparse.linalg.spsolve`` on the two pinned Poisson systems for one field, no factor
-reuse, SciPy defaults. Each size runs in its own subprocess (peak RSS is its own).
+reuse, SciPy defaults. Each size runs in its own subprocess (peak RSS is its own); the mesh
+is made by a further subprocess and read from a ``.npz`` (so that the peak is that of the
+decomposition: cutting 100 holes out of a 1e6-face torus peaks at 6.2 GB by itself). The
+harmonic basis is timed as the certified basis the decomposer keeps (no copy of it, which
+``harmonic_basis()`` makes: 2.4 GB for 101 fields at 1e6 faces). ``--stages`` prints the
+per-stage times of the report (``report["timings"]``) as well.
 
 Usage: ``python benchmarks/bench_explicit.py [--max 1e6] [--baseline-max 1e6] [--json]``
 """
@@ -38,14 +43,30 @@ def _mesh(kind: str, faces: int):
     return P.genus_surface(3, resolution=r, smooth=10)
 
 
-def run_case(kind: str, size: int, baseline: bool) -> dict:
+def _mesh_file(kind: str, size: int) -> str:
+    """Path of a ``.npz`` holding the mesh, made once by a subprocess."""
+    import os
+    import tempfile
+
+    path = os.path.join(tempfile.gettempdir(), f"dec_hodge_bench_{kind}_{size}.npz")
+    if not os.path.exists(path):
+        subprocess.run([sys.executable, __file__, "--make-mesh", kind, str(size), path],
+                       check=True)
+    return path
+
+
+def run_case(kind: str, size: int, baseline: bool, mesh_file: str | None = None) -> dict:
     import numpy as np
     import scipy.sparse.linalg as spla
 
     from hodge import Decomposer
     from hodge import operators as ops
 
-    V, F = _mesh(kind, size)
+    if mesh_file:
+        with np.load(mesh_file) as z:
+            V, F = z["V"], z["F"]
+    else:
+        V, F = _mesh(kind, size)
     rng = np.random.default_rng(0)
     n = ops.face_normals(V, F)
 
@@ -66,7 +87,7 @@ def run_case(kind: str, size: int, baseline: bool) -> dict:
     topo = dcp.topology
     row["topology_s"] = time.perf_counter() - t
     t = time.perf_counter()
-    H = dcp.harmonic_basis()
+    H = dcp._harmonic_matrix()            # the certified basis, kept by the decomposer
     row["harmonic_basis_s"] = time.perf_counter() - t
     t = time.perf_counter()
     res = dcp.decompose(field())
@@ -78,7 +99,8 @@ def run_case(kind: str, size: int, baseline: bool) -> dict:
     row["total_s"] = sum(row[k] for k in ("operators_s", "factor_s", "topology_s",
                                           "harmonic_basis_s", "first_field_s"))
     row["genus"] = topo["genus"]
-    row["harmonic_dim"] = int(len(H))
+    row["harmonic_dim"] = int(H.shape[1])
+    row["stages"] = {k: round(v, 3) for k, v in res.report["timings"].items()}
     row["orthogonality"] = res.report["orthogonality_residual"]
     row["reconstruction"] = res.report["reconstruction_residual"]
     row["backend"] = res.report["backend"]
@@ -105,19 +127,30 @@ def main() -> None:
     ap.add_argument("--baseline-max", type=float, default=1e6)
     ap.add_argument("--kinds", default="torus,genus3,holed")
     ap.add_argument("--json", action="store_true")
-    ap.add_argument("--case", nargs=3, help=argparse.SUPPRESS)
+    ap.add_argument("--stages", action="store_true",
+                    help="print the per-stage times of the first field's report")
+    ap.add_argument("--case", nargs=4, help=argparse.SUPPRESS)
+    ap.add_argument("--make-mesh", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.make_mesh:
+        import numpy as np
+
+        kind, size, path = args.make_mesh
+        V, F = _mesh(kind, int(size))
+        np.savez(path, V=V, F=F)
+        return
     if args.case:
-        kind, size, base = args.case
-        print(json.dumps(run_case(kind, int(float(size)), base == "1")))
+        kind, size, base, path = args.case
+        print(json.dumps(run_case(kind, int(float(size)), base == "1", path)))
         return
     sizes = [s for s in (1e4, 1e5, 1e6, 4e6) if s <= args.max]
     rows = []
     for kind in args.kinds.split(","):
         for s in sizes:
             base = "1" if s <= args.baseline_max else "0"
-            out = subprocess.run([sys.executable, __file__, "--case", kind, str(int(s)), base],
-                                 capture_output=True, text=True)
+            path = _mesh_file(kind, int(s))
+            out = subprocess.run([sys.executable, __file__, "--case", kind, str(int(s)), base,
+                                  path], capture_output=True, text=True)
             if out.returncode != 0:
                 print(f"{kind} {int(s)}: failed: {out.stderr.strip().splitlines()[-1:]}")
                 continue
@@ -139,6 +172,10 @@ def main() -> None:
               f"{r['peak_MB']:6.0f} {r['harmonic_dim']:3d} {r['orthogonality']:8.1e} "
               f"{r['reconstruction']:8.1e}")
     print(f"backend: {rows[0]['backend'] if rows else '-'}")
+    if args.stages:
+        for r in rows:
+            print(f"{r['kind']} {r['faces']}: " + ", ".join(f"{k} {v:.2f}"
+                                                      for k, v in r["stages"].items()))
     for kind in args.kinds.split(","):
         rs = [r for r in rows if r["kind"] == kind]
         if len(rs) >= 2:

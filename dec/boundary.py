@@ -28,7 +28,7 @@ from dec.cohomology import cohomology_basis
 from dec.complex import SimplicialComplex
 from dec.errors import TopologyError
 
-__all__ = ["SurfaceBoundary", "boundary_loops", "cone_over_boundary",
+__all__ = ["SurfaceBoundary", "boundary_loops", "cone_over_boundary", "relative_betti_1",
            "relative_cohomology_basis", "surface_boundary"]
 
 #: A relative cocycle must vanish on the boundary edges to this (relative to its largest value).
@@ -139,6 +139,28 @@ def cone_over_boundary(sc: SimplicialComplex) -> tuple[SimplicialComplex, int]:
     bE = sc.simplices(1)[sc.coface_count(1) == 1]
     cone = np.column_stack([bE, np.full(len(bE), apex, dtype=bE.dtype)])
     return SimplicialComplex(np.vstack([F, cone]) if len(cone) else F), apex
+
+
+def relative_betti_1(sc: SimplicialComplex, field: int = 2) -> int:
+    """:math:`b_1(M, \\partial M)` over Z/``field`` as gudhi's :math:`b_1` of
+    :math:`M \\cup C\\partial M` (:func:`cone_over_boundary`), with the triangles of the cone
+    given to gudhi directly (no :class:`~dec.complex.SimplicialComplex` of the cone is built:
+    half the cost at 1e6 triangles). For a closed surface, :math:`b_1(M)`."""
+    import gudhi
+
+    F = sc.simplices(2)
+    emask = sc.coface_count(1) == 1
+    bE = sc.simplices(1)[emask]
+    apex = int(sc.vertices.max()) + 1 if sc.n_simplices(0) else 0
+    st = gudhi.SimplexTree()
+    st.insert_batch(np.ascontiguousarray(F.T), np.zeros(len(F)))
+    if len(bE):
+        cone = np.column_stack([bE, np.full(len(bE), apex, dtype=bE.dtype)])
+        st.insert_batch(np.ascontiguousarray(cone.T), np.zeros(len(cone)))
+    st.compute_persistence(homology_coeff_field=field, min_persistence=-1.0,
+                           persistence_dim_max=True)
+    b = st.betti_numbers()
+    return int(b[1]) if len(b) > 1 else 0
 
 
 def relative_cohomology_basis(sc: SimplicialComplex) -> tuple[np.ndarray, SimplicialComplex]:

@@ -49,8 +49,15 @@ BFS parent). The leftover edges :math:`L = E \setminus (T \cup C)` number
           = - d_1[t, L]\, w_L ,
 
 an upper triangular square system in dual-BFS order (parents first) with diagonal
-:math:`d_1[t, \pi(t)] = \pm 1`, solved by one sparse triangular solve
-(:func:`dec.solvers.triangular_solve`) for all generators at once: exact integers.
+:math:`d_1[t, \pi(t)] = \pm 1`. It is not solved as a matrix: summing the equations of the
+dual subtree :math:`S(s)` below a triangle :math:`s` (with a consistent orientation
+:math:`o`, propagated from the root along the cotree, the interior edges cancel) leaves
+:math:`o_s d_1[s, \pi(s)]\, w(\pi(s)) + \sum_l o_a d_1[a, l]\, w(l) = 0` over the
+generators with one side :math:`a` in :math:`S(s)`. So :math:`w_l` is :math:`\mp 1` on the
+cotree edges of the dual-tree path between the two sides of :math:`l` and zero elsewhere:
+exact integers, one sparse path per generator, found by walking all generators up the dual
+tree in lockstep (one numpy step per level; the dense triangular solve with :math:`b_1`
+right-hand sides took 8.6 s at 1e6 triangles with 101 generators).
 The equation of each root triangle is implied by the others on an orientable component (the
 consistently signed sum of all equations of a component is zero), and is verified.
 
@@ -137,7 +144,7 @@ from scipy.sparse import csgraph
 
 from dec._validate import as_complex, as_field, is_prime
 from dec.errors import SolverError, TopologyError
-from dec.solvers import lu_factor, triangular_solve
+from dec.solvers import lu_factor
 
 if TYPE_CHECKING:
     from dec.complex import SimplicialComplex
@@ -204,13 +211,14 @@ class CohomologyGenerators:
     def pairing(self) -> np.ndarray:
         r"""The ``(b1, b1)`` matrix :math:`\langle w_j, z_i \rangle` = ``cycles.T @ cochains``
         (the identity)."""
-        return self.cycles.T.astype(np.float64) @ self.cochains
+        out = self.cycles.T.astype(np.float64) @ self.cochains
+        return out.toarray() if sp.issparse(out) else np.asarray(out)
 
 
 # ---------------------------------------------------------------------- public functions
 def cohomology_basis(sc: SimplicialComplex, k: int = 1, method: str = "auto", tree="bfs", *,
                      root: int | None = None, check_betti: bool = True,
-                     prime: int = LARGE_PRIME) -> np.ndarray:
+                     prime: int = LARGE_PRIME, sparse: bool = False) -> np.ndarray:
     r"""Closed, non-exact 1-cochains whose classes are a basis of :math:`H^1(K;\mathbb{R})`.
 
     Parameters
@@ -234,6 +242,11 @@ def cohomology_basis(sc: SimplicialComplex, k: int = 1, method: str = "auto", tr
         :math:`\mathbb{Z}/p` (the general method always runs the latter).
     prime : int, default :data:`LARGE_PRIME` (3001)
         The odd prime :math:`p` of the persistence pairing (at most 46337, gudhi's limit).
+    sparse : bool, default False
+        Return the cochains (and, from :func:`cohomology_generators`, the cycles) as
+        ``scipy.sparse`` CSC matrices. Tree-cotree cochains are supported on one dual-tree
+        path each (about :math:`\sqrt{|F|}` edges on a mesh of a surface), so at 1e6
+        triangles with 101 generators the dense array (1.2 GB) is a thousand times larger.
 
     Returns
     -------
@@ -267,13 +280,14 @@ def cohomology_basis(sc: SimplicialComplex, k: int = 1, method: str = "auto", tr
     (48, 2)
     """
     return cohomology_generators(sc, k, method, tree, root=root, check_betti=check_betti,
-                                 prime=prime).cochains
+                                 prime=prime, sparse=sparse).cochains
 
 
 def cohomology_generators(sc: SimplicialComplex, k: int = 1, method: str = "auto", tree="bfs",
                           *, root: int | None = None,
                           check_betti: bool = True,
-                          prime: int = LARGE_PRIME) -> CohomologyGenerators:
+                          prime: int = LARGE_PRIME,
+                          sparse: bool = False) -> CohomologyGenerators:
     r"""Basis of :math:`H^1(K;\mathbb{R})` with dual cycles, as a :class:`CohomologyGenerators`.
 
     Same parameters as :func:`cohomology_basis`. The result holds ``cochains`` (the array
@@ -308,8 +322,11 @@ def cohomology_generators(sc: SimplicialComplex, k: int = 1, method: str = "auto
         W, gens, betti = _tree_cotree(sc, forest, check_betti, prime)
     else:
         W, gens, betti = _general(sc, forest, check_betti, prime)
+        W = sp.csc_matrix(W)
     Z = forest.cycles(gens)
     residual = _verify(sc, W, Z, gens, method, prime)
+    if not sparse:
+        W, Z = W.toarray(), Z.toarray()
     return CohomologyGenerators(W, Z, gens, forest.tree_edges, method, betti, residual)
 
 
@@ -392,8 +409,9 @@ class _Forest:
         self.ncomp = ncomp
         self.depth = _depths(pred)
 
-    def cycles(self, gens: np.ndarray) -> np.ndarray:
-        r"""Integer cycles :math:`z_l = [a, b] + \gamma_T(b \to a)`, shape ``(n_E, len(gens))``.
+    def cycles(self, gens: np.ndarray) -> sp.csc_matrix:
+        r"""Integer cycles :math:`z_l = [a, b] + \gamma_T(b \to a)`, shape ``(n_E, len(gens))``
+        (sparse: one tree path each).
 
         Walks all generators up the tree in lockstep (one numpy step per tree level)."""
         nE, g = len(self.ev), len(gens)
@@ -413,8 +431,9 @@ class _Forest:
             cols_l += [cols[mv], cols[mu]]
             vals_l += [np.where(v[mv] < pv, 1, -1), np.where(pu < u[mu], 1, -1)]
             v[mv], u[mu] = pv, pu
-        Z = np.zeros((nE, g), dtype=np.int64)
-        np.add.at(Z, (np.concatenate(rows_l), np.concatenate(cols_l)), np.concatenate(vals_l))
+        Z = sp.csc_matrix((np.concatenate(vals_l).astype(np.int64),
+                           (np.concatenate(rows_l), np.concatenate(cols_l))), shape=(nE, g))
+        Z.sum_duplicates()
         return Z
 
 
@@ -512,19 +531,72 @@ def _tree_cotree(sc: SimplicialComplex, forest: _Forest, check_betti: bool, prim
             raise TopologyError(f"gudhi gives b1 = {b1_z2} (Z/2) but tree-cotree found "
                                 f"{len(gens)} generators")
         betti = {2: b1_z2}
-    d1 = sc.d(1)
-    rows = d1[tt]
-    M = rows[:, cot].tocsr()
-    Mc = M.tocoo()
-    if (Mc.row > Mc.col).any():  # pragma: no cover - guaranteed by the BFS order
-        raise RuntimeError("internal error: the cotree system is not upper triangular")
-    W = np.zeros((nE, len(gens)))
-    W[gens, np.arange(len(gens))] = 1.0
-    if len(gens) and len(tt):
-        rhs = -(rows[:, gens].toarray())
-        X = triangular_solve(M, rhs, lower=False).reshape(len(tt), len(gens))
-        W[cot] = _snap(X)
+    # the cocycles from the dual tree (module docstring): w_l(pi(s)) = -o_s B[pi(s), s]
+    # o_a B[l, a] for the triangles s on the dual path from a side a of l up to the meeting
+    # node (the other side, the lowest common ancestor or OUT), o the orientation propagated
+    # along the dual tree
+    second_sign = np.where(cnt == 2, B2.data[second], 0.0)
+    first_sign = B2.data[B2.indptr[:-1]]
+    par = np.arange(nodes + 1)
+    par[tt] = dpred[tt]
+    cot_of = np.full(nodes + 1, -1, dtype=np.int64)
+    cot_of[tt] = cot
+    # sign of each triangle in its cotree edge, and of its parent (when a triangle)
+    s_self = np.where(t1[cot] == tt, first_sign[cot], second_sign[cot])
+    p_tri = par[tt] != OUT
+    s_par = np.where(t1[cot] == par[tt], first_sign[cot], second_sign[cot])
+    rel = np.ones(nodes + 1, dtype=np.int8)
+    rel[tt[p_tri]] = (-s_self[p_tri] * s_par[p_tri]).astype(np.int8)
+    orient, depth = _path_products(par, rel)
+    own = np.zeros(nodes + 1, dtype=np.int8)           # o_s B[pi(s), s]
+    own[tt] = (orient[tt] * s_self).astype(np.int8)
+    W = _dual_walk(par, depth, cot_of, own, orient, gens, t1, t2, first_sign, second_sign,
+                   nE)
     return W, gens, betti
+
+
+def _path_products(par: np.ndarray, rel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Products of ``rel`` (+-1) and depths along the paths to the roots of a forest given
+    by parents (roots are their own parent), by pointer jumping: O(n log depth)."""
+    n = len(par)
+    par = par.copy()
+    prod = rel.copy()
+    dist = (par != np.arange(n)).astype(np.int64)
+    while True:
+        nxt = par[par]
+        if np.array_equal(nxt, par):
+            return prod, dist
+        prod = prod * prod[par]
+        dist = dist + dist[par]
+        par = nxt
+
+
+def _dual_walk(par, depth, cot_of, own, orient, gens, t1, t2, first_sign, second_sign, nE):
+    """Sparse ``(n_E, len(gens))`` cocycles: 1 on the generator edge, and on the cotree edge
+    of every triangle on the dual-tree path between the two sides of the generator (all
+    generators walked up in lockstep, one numpy step per level)."""
+    g = len(gens)
+    u, v = t1[gens].copy(), t2[gens].copy()
+    su = (orient[u] * first_sign[gens]).astype(np.int8)         # o_a B[l, a], side u
+    sv = (orient[v] * second_sign[gens]).astype(np.int8)        # side v (0 for OUT)
+    cols = np.arange(g)
+    rows_l, cols_l, vals_l = [gens], [cols], [np.ones(g)]
+    while True:
+        active = u != v
+        if not active.any():
+            break
+        mv = active & (depth[v] >= depth[u])
+        mu = active & (depth[u] >= depth[v])
+        for m_, x, sx in ((mv, v, sv), (mu, u, su)):
+            nodes = x[m_]
+            rows_l.append(cot_of[nodes])
+            cols_l.append(cols[m_])
+            vals_l.append(-(own[nodes] * sx[m_]).astype(np.float64))
+        v[mv], u[mu] = par[v[mv]], par[u[mu]]
+    W = sp.csc_matrix((np.concatenate(vals_l), (np.concatenate(rows_l), np.concatenate(cols_l))),
+                      shape=(nE, g))
+    W.sum_duplicates()
+    return W
 
 
 # ---------------------------------------------------------------------- general method
@@ -655,20 +727,22 @@ def _snap(X: np.ndarray) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------- verification
-def _verify(sc: SimplicialComplex, W: np.ndarray, Z: np.ndarray, gens: np.ndarray,
+def _verify(sc: SimplicialComplex, W: sp.csc_matrix, Z: sp.csc_matrix, gens: np.ndarray,
             method: str, prime: int) -> float:
+    r"""The checks of the module docstring on sparse ``W`` (cochains) and ``Z`` (cycles):
+    :math:`d_1 W = 0` over all triangles, :math:`\partial_1 Z = 0`, :math:`Z^T W = I`."""
     g = W.shape[1]
     if g == 0:
         return 0.0
-    scale = np.abs(W).max(axis=0)
+    scale = abs(W).max(axis=0).toarray().reshape(-1)
     residual = 0.0
     if sc.dim >= 2:
-        R = np.abs(sc.d(1) @ W)
-        per = R.max(axis=0) / scale
+        R = abs(sc.d(1) @ W).tocsc()
+        per = R.max(axis=0).toarray().reshape(-1) / scale
         residual = float(per.max())
         if not np.isfinite(residual) or residual > _RESIDUAL_TOL:
             j = int(np.argmax(per))
-            t = int(np.argmax(R[:, j]))
+            t = int(np.argmax(R[:, j].toarray()))
             tri = sc.simplices(2)[t].tolist()
             msg = (f"cohomology basis check failed ({method}): |d1 w| / |w| = {residual:.3e} "
                    f"for generator edge {sc.simplices(1)[gens[j]].tolist()} at triangle {tri}")
@@ -676,10 +750,11 @@ def _verify(sc: SimplicialComplex, W: np.ndarray, Z: np.ndarray, gens: np.ndarra
                 raise TopologyError(msg + f"; H_1 has {prime}-torsion (the Z/{prime} pairing "
                                     "misses a relation): retry with another prime=...")
             raise SolverError(msg, residual=residual)
-    bz = np.abs(sc.boundary(1) @ Z).max()
+    bz = sc.boundary(1) @ Z
+    bz = float(abs(bz).max()) if bz.nnz else 0.0
     if bz != 0:  # pragma: no cover - built as tree paths
         raise SolverError(f"internal error: a homology cycle has boundary {bz}")
-    err = np.abs(Z.T.astype(np.float64) @ W - np.eye(g)).max()
+    err = np.abs((Z.T.astype(np.float64) @ W).toarray() - np.eye(g)).max()
     if not err <= _RESIDUAL_TOL:  # pragma: no cover - w vanishes on the tree and on L
         raise SolverError(f"internal error: cycles.T @ cochains differs from I by {err:.3e}")
     return residual

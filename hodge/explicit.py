@@ -43,12 +43,15 @@ import warnings
 from functools import cached_property
 
 import numpy as np
+import scipy.sparse as sp
 
 from dec import SimplicialComplex, TopologyError
 from dec import metric as dec_metric
 from dec._validate import as_field, as_index_array, as_points
-from dec.geometry import VANISH_RTOL
+from dec.geometry import TINY, VANISH_RTOL
 from dec.projection import (
+    GRAM_RANK_TOL,
+    ROW_CHUNK,
     Check,
     HarmonicSpace,
     HodgeDecomposer,
@@ -73,6 +76,12 @@ BOUNDARY_CONDITIONS = ("tangential", "normal")
 #: Named inner products of face fields: ``"area"`` is the report's :math:`M_X`; the others
 #: transfer the vertex Hodge star of that kind from :mod:`dec.metric` to the faces.
 INNER_PRODUCTS = ("area", "barycentric", "circumcentric", "galerkin")
+#: Columns per block of the Poisson solves that remove the exact parts of the cocycle fields.
+BASIS_BLOCK = 16
+#: Random unit probes of the M-orthonormality of the harmonic basis, and the largest error
+#: of the probes' Gram matrix accepted (measured 1e-15 to 1e-13).
+BASIS_PROBES = 4
+ORTHONORMAL_TOL = 1e-10
 
 
 def face_mass_weights(sc: SimplicialComplex, kind: str = "area") -> np.ndarray:
@@ -314,9 +323,9 @@ class Decomposer(HodgeDecomposer):
             sb = self.surface_boundary
             genera = sb.component_genera
             if sb.n_loops:
-                from dec.boundary import cone_over_boundary
+                from dec.boundary import relative_betti_1
 
-                relative = int(cone_over_boundary(self.complex)[0].betti_numbers(2)[1])
+                relative = relative_betti_1(self.complex, 2)
             else:
                 relative = int(b2[1])
             expected_sum = int(sb.component_b1.sum())
@@ -336,8 +345,9 @@ class Decomposer(HodgeDecomposer):
         return out
 
     # ---------------------------------------------------------------- harmonic basis
-    def _cocycles(self) -> tuple[np.ndarray, str]:
-        """Closed 1-cochains whose face fields span the harmonic space (with the method)."""
+    def _cocycles(self) -> tuple[sp.csc_matrix, str]:
+        """Closed 1-cochains (sparse columns) whose face fields span the harmonic space, and
+        the method."""
         from dec.boundary import relative_cohomology_basis
         from dec.cohomology import cohomology_basis
 
@@ -345,15 +355,15 @@ class Decomposer(HodgeDecomposer):
             # b1 was checked against gudhi in `topology`; the generators certify themselves
             # (pairing with their cycles is the identity), so skip the second gudhi run
             return (cohomology_basis(self.complex, method="tree-cotree", tree=self.tree,
-                                     check_betti=False),
+                                     check_betti=False, sparse=True),
                     "tree-cotree cohomology generators minus their exact parts")
         if self.boundary == "tangential":
             # b1 was checked against gudhi in `topology`: no second gudhi run
             return (cohomology_basis(self.complex, method="tree-cotree-boundary",
-                                     tree=self.tree, check_betti=False),
+                                     tree=self.tree, check_betti=False, sparse=True),
                     "tree-cotree (dual tree rooted at the boundary) cohomology generators "
                     "minus their exact parts")
-        return (relative_cohomology_basis(self.complex)[0],
+        return (sp.csc_matrix(relative_cohomology_basis(self.complex)[0]),
                 "relative cocycles (M with a cone over its boundary) minus their exact parts")
 
     def _build_harmonic_space(self) -> HarmonicSpace:
@@ -369,12 +379,8 @@ class Decomposer(HodgeDecomposer):
         solver_V, solver_E = self._solver_V, self._solver_E          # factor once
         with self._timed("harmonic_basis"):
             W, method = self._cocycles()
-            m = len(self.F)
-            if W.shape[1]:
-                H = ops.local_potential_operator(self.complex, self.V, self.F) @ W
-                H -= rng_V.A @ solver_V.solve(rng_V.adjoint @ H)     # co-exact part: C U = 0
-            else:
-                H = np.zeros((3 * m, 0))
+            H, probe = self._orthonormal_harmonic_fields(W, rng_V, solver_V)
+        m = len(self.F)
         rank_G = rng_V.A.shape[1] - solver_V.n_blocks
         rank_JG = rng_E.A.shape[1] - solver_E.n_blocks
         count = 2 * m - rank_G - rank_JG
@@ -390,7 +396,64 @@ class Decomposer(HodgeDecomposer):
                              "factorisations)"),
                 Check("cocycles (cohomology generators)", int(W.shape[1]), expected,
                       passed=W.shape[1] == expected),
-            ))
+                Check("M-orthonormality of the basis (random probes)", probe,
+                      threshold=ORTHONORMAL_TOL, passed=probe <= ORTHONORMAL_TOL,
+                      detail=f"max |P^T Q^T M Q P - P^T P| over {BASIS_PROBES} unit "
+                             "probes P"),
+            ), orthonormal=True)
+
+    def _orthonormal_harmonic_fields(self, W, rng_V, solver_V) -> tuple[np.ndarray, float]:
+        r"""M-orthonormal basis ``Q`` (``(3m, r)``) of the fields :math:`U = L W - G P`
+        (:math:`L` = :func:`hodge.operators.local_potential_operator`, :math:`P = L_V^{+} D L
+        W` the exact part, so :math:`D U = 0`), and the orthonormality error of ``Q`` on
+        random probes.
+
+        Built without field-sized temporaries: :math:`L W` is sparse (a cocycle lives on one
+        dual-tree path), the Poisson solves run in blocks of :data:`BASIS_BLOCK` columns, and
+        the Gram matrix is computed from potential-sized products,
+        :math:`U^T M U = (LW)^T M (LW) - S^T P` with :math:`S = D L W = L_V P` (the
+        :math:`P^T L_V P` of the expansion is :math:`P^T S`: 1e10 flops saved at 1e6 faces);
+        with its eigenpairs :math:`(\lambda, V)`, :math:`Q = U V \Lambda^{-1/2}` (eigenvalues
+        below :data:`dec.projection.GRAM_RANK_TOL` of the largest dropped, as
+        :meth:`dec.projection.InnerProduct.orthonormalise` does) is written row block by row
+        block into the one ``(3m, r)`` array: at 1e6 faces and 101 cocycles (2.4 GB) the only
+        field-sized one."""
+        m3 = 3 * len(self.F)
+        W = sp.csc_matrix(W)                  # a dense array of cocycles is accepted too
+        d = W.shape[1]
+        if d == 0:
+            return np.zeros((m3, 0)), 0.0
+        ip = self.inner_product
+        G = rng_V.A
+        LW = (ops.local_potential_operator(self.complex, self.V, self.F) @ W).tocsr()
+        S = (rng_V.adjoint @ LW).tocsc()
+        P = np.empty((S.shape[0], d))
+        for lo in range(0, d, BASIS_BLOCK):
+            blk = slice(lo, min(lo + BASIS_BLOCK, d))
+            P[:, blk] = solver_V.solve(S[:, blk].toarray())
+        # U^T M U = (LW)^T M LW - S^T P, since N P = S (the pinned solves check their
+        # residual); the probes below measure the orthonormality that results
+        SP = np.asarray(S.T @ P)
+        gram = (LW.T @ LW.multiply(ip.diagonal[:, None]).tocsr()).toarray() - SP
+        gram = 0.5 * (gram + gram.T)
+        evals, evecs = np.linalg.eigh(gram)
+        keep = evals > GRAM_RANK_TOL * max(float(evals[-1]), TINY)
+        R = evecs[:, keep] / np.sqrt(evals[keep])
+        r = R.shape[1]
+        for lo in range(0, len(P), ROW_CHUNK):                    # P <- P R in place
+            P[lo:lo + ROW_CHUNK, :r] = P[lo:lo + ROW_CHUNK] @ R
+        Q = G @ P[:, :r]                                    # the one field-sized array
+        del P
+        np.negative(Q, out=Q)
+        rows = np.nonzero(np.diff(LW.indptr))[0]           # the few rows where L W lives
+        Q[rows] += LW[rows] @ R
+        del LW, S
+        if not r:
+            return Q, 0.0
+        probes = np.random.default_rng(0).standard_normal((r, BASIS_PROBES))
+        probes /= np.linalg.norm(probes, axis=0)
+        QP = Q @ probes
+        return Q, float(np.abs(ip.inner(QP, QP) - probes.T @ probes).max())
 
     @property
     def _harmonic(self) -> np.ndarray:

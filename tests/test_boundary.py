@@ -293,3 +293,38 @@ def test_tree_cotree_boundary_spans_the_same_cohomology_as_the_general_method(na
     with pytest.raises(TopologyError, match="not orientable"):
         cohomology_generators(SimplicialComplex(P.moebius_strip()[1]),
                               method="tree-cotree-boundary")
+
+
+@pytest.mark.parametrize("build", [P.annulus, lambda: P.holed_torus(3), P.disk,
+                                   lambda: P.torus(n_major=12, n_minor=6)])
+def test_relative_betti_1_is_the_b1_of_the_cone(build):
+    from dec.boundary import relative_betti_1
+
+    V, F = build()
+    sc = SimplicialComplex(F, points=V)
+    assert relative_betti_1(sc) == cone_over_boundary(sc)[0].betti_numbers(2)[1]
+    assert relative_betti_1(sc) == sc.betti_numbers(2)[1]          # Lefschetz duality
+
+
+@pytest.mark.parametrize("boundary", ["tangential", "normal"])
+def test_harmonic_basis_is_the_span_of_the_cocycle_fields_minus_exact_parts(boundary):
+    """The blockwise basis (sparse cocycles, Gram matrix from the potentials) spans what the
+    plain dense construction L W - G L_V^+ D L W spans, and is M-orthonormal."""
+    from hodge import operators as ops
+
+    V, F = P.holed_torus(3)
+    dcp = Decomposer(V, F, boundary=boundary)
+    H = dcp._harmonic_matrix()
+    W = dcp._cocycles()[0].toarray()
+    rng_V = dcp.core.ranges[0]
+    U = ops.local_potential_operator(dcp.complex, dcp.V, dcp.F) @ W
+    U -= rng_V.A @ dcp._solver_V.solve(rng_V.adjoint @ U)
+    Q, rank = dcp.inner_product.orthonormalise(U)
+    assert rank == H.shape[1] == 4
+    M = dcp.M_X
+    np.testing.assert_allclose(H.T @ (M @ H), np.eye(4), atol=1e-12)
+    cosines = np.linalg.svd(H.T @ (M @ Q), compute_uv=False)
+    assert np.all(cosines > 1 - 1e-12)
+    names = [c.name for c in dcp.certificate.checks]
+    assert "M-orthonormality of the basis (random probes)" in names
+    assert dcp.certificate.passed

@@ -412,3 +412,32 @@ def test_random_grids_and_trees(n, m, layers, seed):
     check_basis(sc, a, 2)
     check_basis(sc, b, 2)
     same_classes(sc, a, b)
+
+
+@pytest.mark.parametrize("name", ["torus", "genus2", "two_tori", "relabelled_torus",
+                                  "annulus_open", "holed_torus"])
+def test_sparse_cochains_are_the_dense_ones_on_dual_paths(meshes, name):
+    """sparse=True gives the same integers as the dense output; each cocycle is +-1 on the
+    cotree edges of one dual-tree path (so at most |F| of them) and 1 on its generator."""
+    import scipy.sparse as sp
+
+    from dec import primitives as P
+
+    if name == "annulus_open":
+        sc, method = SimplicialComplex(annulus_grid(7, 3)), "tree-cotree-boundary"
+    elif name == "holed_torus":
+        sc, method = SimplicialComplex(P.holed_torus(3)[1]), "tree-cotree-boundary"
+    else:
+        sc, method = meshes[name], "tree-cotree"
+    dense = cohomology_generators(sc, method=method)
+    sparse = cohomology_generators(sc, method=method, sparse=True)
+    assert sp.issparse(sparse.cochains) and sp.issparse(sparse.cycles)
+    np.testing.assert_array_equal(sparse.cochains.toarray(), dense.cochains)
+    np.testing.assert_array_equal(sparse.cycles.toarray(), dense.cycles)
+    np.testing.assert_allclose(sparse.pairing(), np.eye(dense.b1), atol=0)
+    check_basis(sc, dense, dense.b1)
+    W = sparse.cochains.tocsc()
+    assert set(np.unique(W.data)) <= {-1.0, 1.0}
+    assert np.all(np.diff(W.indptr) <= sc.n_simplices(2) + 1)
+    if name == "holed_torus":                                # b1 = 2g + b - 1 = 4
+        assert dense.b1 == 4 and sc.betti_numbers(2)[1] == 4
