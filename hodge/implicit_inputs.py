@@ -282,8 +282,8 @@ def load_field(spec):
         raise ValueError(f"cannot read field file {path}: {exc}") from exc
     if not isinstance(arr, np.ndarray):
         arr.close()
-        raise ValueError(f"field file {path} holds several arrays; save the field alone with "
-                         "numpy.save(FILE.npy, v)")
+        raise ValueError(f"field file {path} is an archive of arrays, not one array; save the "
+                         "field alone with numpy.save(FILE.npy, v)")
     return arr
 
 

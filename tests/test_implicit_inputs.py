@@ -412,7 +412,7 @@ def test_cli_field_files(files, capsys, tmp_path, small):
     assert "cannot read field file" in run_error(capsys, *base, "--field",
                                                  str(tmp_path / "missing.npy"))
     np.savez(tmp_path / "two.npz", a=np.zeros(3), b=np.zeros(3))
-    assert "several arrays" in run_error(capsys, *base, "--field", str(tmp_path / "two.npz"))
+    assert "archive of arrays" in run_error(capsys, *base, "--field", str(tmp_path / "two.npz"))
     capsys.readouterr()
     with pytest.raises(SystemExit) as exc:
         main(["implicit", *base, "--field", str(tmp_path / "v_tets.npy"), "--field-kind",
