@@ -283,8 +283,6 @@ def _write_parts(out_dir, dcp, res, v, *inputs) -> list[str]:
 
 
 def cmd_decompose(args) -> int:
-    import numpy as np
-
     from hodge import Decomposer
     from meshing.io import read_mesh
 
@@ -293,13 +291,17 @@ def cmd_decompose(args) -> int:
     if F.shape[1] != 3:
         raise ValueError(f"{args.mesh} is a tet mesh; the explicit decomposition needs a "
                          "closed triangle mesh")
-    dcp = Decomposer(V, F, boundary=args.boundary)
     if args.field:
-        try:
-            v = np.load(args.field)
-        except (OSError, ValueError, EOFError) as exc:     # EOFError: an empty .npy
-            raise ValueError(f"cannot read field file {args.field}: {exc}") from exc
-    else:
+        from hodge import batch  # a stack (n, m, 3), or --scheduler: hodge.batch
+
+        v = batch.load_fields(args.field, len(F))
+        if v.ndim == 3 or args.scheduler:
+            return batch.run(args, V, F, v if v.ndim == 3 else v[None])
+    elif args.scheduler:
+        raise ValueError("--scheduler spreads the fields of --field FILE.npy over Dask "
+                         "workers; give --field")
+    dcp = Decomposer(V, F, boundary=args.boundary)
+    if not args.field:
         _stage("harmonic basis (cohomology generators) for the built-in field")
         v = _make_field(dcp, args.field_kind, args.seed)
     _stage(f"decomposing on {len(dcp.F)} faces (factor L_V, L_E once; 2 solves)")
@@ -612,10 +614,16 @@ def build_parser() -> argparse.ArgumentParser:
                         "edges) or normal (harmonic fields normal to it, f = 0 on boundary "
                         "vertices, g free)")
     src = p.add_mutually_exclusive_group()
-    src.add_argument("--field", metavar="FILE.npy", help="(m, 3) face field, one row per face")
+    src.add_argument("--field", metavar="FILE.npy", help="(m, 3) face field, one row per "
+                     "face, or a stack (n, m, 3) of them (block solves; one summary)")
     src.add_argument("--field-kind", choices=FIELD_KINDS, default="random",
                      help="built-in field (default: random)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--scheduler", metavar="ADDRESS|local:N",
+                   help="spread the fields of --field over Dask workers: a scheduler address "
+                        "(tcp://host:8786) or local:N worker processes (docs/scaling.md)")
+    p.add_argument("--chunk-size", type=int, metavar="N",
+                   help="fields per block solve of a stack (default: about 128 MB of fields)")
     p.add_argument("--out", metavar="DIR",
                    help="write the parts (npz, vtu) and a picture (png) to DIR")
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
