@@ -122,6 +122,10 @@ PSD_SHIFT = 1e-10
 PSD_RTOL = 1e-12
 #: Default maximum number of refinement steps of :class:`PSDSolver`.
 PSD_MAX_STEPS = 30
+#: :class:`PSDSolver` refines past ``rtol`` towards this residual while each step at least
+#: halves it: the orthogonality of a projection's residual to its range is this accurate
+#: (``<x - P x, P x> = p^T r``), 1e-12 relative is not enough for a 1e-12 orthogonality test.
+PSD_TARGET = 1e-15
 #: Relative residual a pinned (SingularSPDSolver) solve must reach; a backward-stable
 #: Cholesky solve gives about eps * cond (1e-8 at worst on 1e6-vertex Laplacians), a wrong
 #: kernel O(1).
@@ -767,7 +771,9 @@ class PSDSolver(_FactorMemory):
     irrelevant to every quantity in the range (``A x``, or ``G x`` when ``A = G^T M G``),
     which is what the shift must not change, and does not. Raises :class:`~dec.SolverError`
     if ``|b - A x| > rtol |b|`` (``rtol`` default :data:`PSD_RTOL`) after ``max_steps``
-    (default :data:`PSD_MAX_STEPS`). ``backend`` and ``nbytes`` are those of the factor.
+    (default :data:`PSD_MAX_STEPS`); past ``rtol`` the refinement goes on towards
+    :data:`PSD_TARGET` while each step at least halves the residual. ``backend`` and
+    ``nbytes`` are those of the factor.
     """
 
     def __init__(self, A, *, shift: float = PSD_SHIFT, rtol: float = PSD_RTOL,
@@ -801,6 +807,7 @@ class PSDSolver(_FactorMemory):
         x = np.zeros_like(b)
         r = b.copy()
         step = 0
+        prev = np.inf
         while True:
             step += 1
             x = x + self._factor.solve(r)
@@ -808,8 +815,11 @@ class PSDSolver(_FactorMemory):
             # relative to |b| (not a backward error against |A| |x|: x carries kernel
             # round-off amplified by 1/delta, which would make such a test lax)
             res = float(np.max(np.linalg.norm(r, axis=0) / np.where(nb > 0, nb, 1.0)))
-            if res <= self.rtol or step >= self.max_steps:
+            # past rtol, go on towards PSD_TARGET while a step at least halves the residual
+            if res <= PSD_TARGET or step >= self.max_steps or (
+                    res <= self.rtol and res > 0.5 * prev):
                 break
+            prev = res
         self.last_steps, self.last_residual = step, res
         if res > self.rtol:
             raise SolverError(f"refinement did not reach rtol {self.rtol:.1e} in {step} steps "

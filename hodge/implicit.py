@@ -90,7 +90,7 @@ from dec.projection import (
 from dec.solvers import PSDSolver, lu_factor, spd_factor
 from hodge import implicit_operators as iop
 
-__all__ = ["COSINE_MIN", "RAYLEIGH_THRESHOLD", "WEIGHTS", "ImplicitDecomposer",
+__all__ = ["COSINE_MIN", "COSINE_MIN_VOLUME", "RAYLEIGH_THRESHOLD", "WEIGHTS", "ImplicitDecomposer",
            "ImplicitDecomposition", "decompose_implicit"]
 
 #: Inner products of the implicit decomposition (``weights=``).
@@ -98,8 +98,10 @@ WEIGHTS = ("volume", "surface")
 #: A mode of ker H2 counts as harmonic when its L_H Rayleigh quotient (against tet volumes)
 #: times the squared band spacing is below this (harmonic <= 3.0, grid modes >= 9.3 measured).
 RAYLEIGH_THRESHOLD = 6.0
-#: Smallest principal cosine accepted against the explicit harmonic basis on M0.
-COSINE_MIN = 0.9
+#: Smallest principal cosine accepted against the explicit harmonic basis on M0 with the
+#: default surface weights (measured 0.9987-0.9997 on the built-in shapes), and with the
+#: report's volume weights, whose parts do not converge (measured 0.961-0.976).
+COSINE_MIN, COSINE_MIN_VOLUME = 0.99, 0.9
 #: The cross-check against the explicit basis on M0 runs by default up to this many faces.
 CROSS_CHECK_MAX_FACES = 50_000
 #: Default number of random samples beyond 2g used to span ker H2, and the largest count.
@@ -108,6 +110,37 @@ EXTRA_SAMPLES, MAX_SAMPLES = 12, 400
 SAMPLE_RANK_TOL = 1e-8
 #: Level-set area per tet below this times the largest counts as none (``weights="surface"``).
 EMPTY_AREA = VANISH_RTOL
+
+
+def _check_crossing_band(band, surface_components: int) -> int:
+    r""":math:`\dim\ker B_V`, refusing a band where it exceeds the number of level-set
+    components (the sparse reformulation of the module docstring needs
+    :math:`\ker B_V = \operatorname{span}(\phi)` per component).
+
+    Row ``i`` of :math:`B_V` is :math:`(1 - t) f_a + t f_b` on the crossing edge ``(a, b)``;
+    on a connected set of crossing edges these equations fix ``f`` up to one factor (and
+    :math:`\phi`, nonzero off the level, is a solution), and a vertex on no crossing edge is
+    free. So :math:`\dim\ker B_V` is exactly the number of connected components of the graph
+    of band vertices and crossing edges: one per level-set component on a band of crossing
+    tets (every vertex of a crossing tet lies on a crossing edge), more on a band with
+    rings, a width or a whole user mesh."""
+    from scipy.sparse.csgraph import connected_components
+
+    BV = band.surface.B_V
+    n = BV.shape[1]
+    E = band.surface.vertex_edge
+    graph = sp.csr_matrix((np.ones(len(E)), (E[:, 0], E[:, 1])), shape=(n, n))
+    dim = int(connected_components(graph, directed=False)[0])
+    if dim != surface_components:
+        lonely = int(n - np.count_nonzero(np.bincount(E.ravel(), minlength=n)))
+        raise ValueError(
+            f"dim ker B_V = {dim}, but the level set has {surface_components} component(s): "
+            f"{lonely} band vertices lie on no crossing edge (a band with rings, a width, or "
+            "a whole tet mesh). The sparse implicit decomposition holds on bands of "
+            "crossing tets only (Im(G_phi Lambda_V) = Im(G_phi) needs ker B_V = span(phi) "
+            "per component); use tet_band(..., rings=0, width=None) or "
+            "band_from_arrays(..., rings=0)")
+    return dim
 
 
 class ImplicitDecomposition(HodgeDecomposition):
@@ -144,11 +177,19 @@ class ImplicitDecomposer(HodgeDecomposer):
         The weight :math:`\\lambda` of the level-set term in :math:`\\Lambda_V` (report 2.3.1).
     edge_shift : float, default 1e-10
         Relative shift of the KKT factor behind :meth:`extrapolate_edge`.
-    weights : {"volume", "surface"}, default "volume"
-        Inner product of the projections: the report's :math:`M_T` (tet volumes), or the
-        level-set area in each tet (a quadrature of :math:`\\int_{S_0}`), which converges
-        under refinement where the volume weights do not (docs/implicit.md). ``metric=`` is
-        the former name of this keyword and still works.
+    weights : {"surface", "volume"}, default "surface"
+        Inner product of the projections: the level-set area in each tet (a quadrature of
+        :math:`\\int_{S_0}`; the default, because it converges at O(h) under refinement), or
+        the report's :math:`M_T` (tet volumes), whose parts do not converge
+        (docs/implicit.md). ``metric=`` is the former name of this keyword and still works.
+    remainder : {"curl_free", "separate"}, default "curl_free"
+        Where the part of ``v`` in :math:`\\ker H_2` outside the harmonic space goes. Its
+        modes are grid-scale fields whose restriction to :math:`\\mathcal{M}^0` is a
+        gradient (measured: their M0 curl vanishes to 1e-11), M-orthogonal to every other
+        part; by default they join the curl-free part, so the four parts sum to ``v``
+        (``result.remainder`` is then zero). ``"separate"`` returns them as
+        ``result.remainder``. Their size is ``report["kernel_remainder"]`` either way; they
+        are never called harmonic.
     cross_check : bool, optional
         Compare the harmonic space with the explicit one on the level-set mesh (principal
         cosines, in the certificate). Default: when the level-set mesh has at most
@@ -161,13 +202,17 @@ class ImplicitDecomposer(HodgeDecomposer):
     def __init__(self, band, *, harmonic: str = "rayleigh", samples: int | None = None,
                  max_samples: int = MAX_SAMPLES, seed: int = 0, backend: str | None = None,
                  lam: float = 1.0, edge_shift: float = 1e-10, weights: str | None = None,
-                 metric: str | None = None, cross_check: bool | None = None) -> None:
+                 metric: str | None = None, cross_check: bool | None = None,
+                 remainder: str = "curl_free") -> None:
         if harmonic not in ("rayleigh", "report"):
             raise ValueError(f"harmonic must be 'rayleigh' or 'report', got {harmonic!r}")
         if weights is not None and metric is not None and weights != metric:
             raise ValueError(f"weights={weights!r} and metric={metric!r} disagree; metric is "
                              "the former name of weights: pass one")
-        weights = weights or metric or "volume"
+        weights = weights or metric or "surface"
+        if remainder not in ("curl_free", "separate"):
+            raise ValueError(f"remainder must be 'curl_free' or 'separate', got {remainder!r}")
+        self.remainder_part = "curl_free" if remainder == "curl_free" else None
         t0 = time.perf_counter()
         self.band = band
         top = band.check_topology()
@@ -192,6 +237,7 @@ class ImplicitDecomposer(HodgeDecomposer):
         k = len(T)
         sc = band.complex
         self.normals = iop.level_set_normals(V, T, values)
+        self.ker_B_V_dim = _check_crossing_band(band, int(top["surface_betti"][0]))
         self.faces = iop.interior_faces(sc, V)
         self.mass = iop.masses(V, T, self.faces)
         self.G = iop.gradient_3d(V, T, len(V))
@@ -369,7 +415,10 @@ class ImplicitDecomposer(HodgeDecomposer):
             # keep the samples already projected; add new ones up to m columns
             Z = rng.standard_normal((3 * k, m - X.shape[1]))
             input_norm = max(input_norm, float(np.linalg.norm(w[:, None] * Z, axis=0).max()))
-            X = np.hstack([X, self.project_harmonic_space(Z)])
+            P = self.project_harmonic_space(Z)
+            # P_H x is tangent to the level sets exactly; remove the normal round-off, which
+            # the surface weights amplify where a tet holds little level-set area
+            X = np.hstack([X, P - self._normal(P)])
             # thin QR, then the SVD of the small R (a direct SVD of the tall matrix is ~30x
             # slower under threaded OpenBLAS)
             Qr, R = np.linalg.qr(w[:, None] * X)
@@ -422,16 +471,17 @@ class ImplicitDecomposer(HodgeDecomposer):
         from hodge.explicit import Decomposer
 
         name = "principal cosines vs explicit on M0 (min)"
+        threshold = COSINE_MIN if self.weights == "surface" else COSINE_MIN_VOLUME
         surf = self.band.surface
         run = self.cross_check
         if run is None:
             run = len(surf.F0) <= CROSS_CHECK_MAX_FACES
         if not run:
-            return Check(name, None, threshold=COSINE_MIN, passed=True,
+            return Check(name, None, threshold=threshold, passed=True,
                          detail=f"not run: M0 has {len(surf.F0)} faces > "
                                 f"{CROSS_CHECK_MAX_FACES} (pass cross_check=True)")
         if H.shape[1] == 0:
-            return Check(name, None, threshold=COSINE_MIN, passed=True,
+            return Check(name, None, threshold=threshold, passed=True,
                          detail="genus 0: no harmonic fields to compare")
         t = time.perf_counter()
         try:
@@ -441,7 +491,7 @@ class ImplicitDecomposer(HodgeDecomposer):
                 He = ex._harmonic_matrix()
         except (ValueError, TopologyError) as exc:
             self.timings["cross_check"] = time.perf_counter() - t
-            return Check(name, None, threshold=COSINE_MIN, passed=False,
+            return Check(name, None, threshold=threshold, passed=False,
                          detail=f"the explicit decomposition of M0 failed: {exc}")
         Hi = H.T.reshape(H.shape[1], len(self.T), 3)[:, surf.face_tet]
         fn = ops.face_normals(ex.V, ex.F)
@@ -451,7 +501,7 @@ class ImplicitDecomposer(HodgeDecomposer):
         cos = np.linalg.svd(ip.inner(He, Qi), compute_uv=False) if Qi.shape[1] else []
         self.timings["cross_check"] = time.perf_counter() - t
         low = float(np.min(cos)) if len(cos) == He.shape[1] == H.shape[1] else 0.0
-        return Check(name, round(low, 6), threshold=COSINE_MIN, passed=low >= COSINE_MIN,
+        return Check(name, round(low, 6), threshold=threshold, passed=low >= threshold,
                      detail="cosines " + ", ".join(f"{c:.4f}" for c in cos)
                             + f" ({He.shape[1]} explicit fields)")
 
@@ -495,6 +545,16 @@ class ImplicitDecomposer(HodgeDecomposer):
     def _prepare_field(self, v) -> tuple[np.ndarray, dict]:
         return as_field(v, "field", len(self.T), 3, what="tet").reshape(-1), {}
 
+    def _agreement(self) -> float | None:
+        """The smallest principal cosine of the cross-check (``harmonic_agreement``), None
+        when it did not run (1.0 for genus 0: nothing to disagree on)."""
+        for c in self.certificate.checks:
+            if c.name.startswith("principal cosines"):
+                if c.value is None and self.genus == 0:
+                    return 1.0
+                return None if c.value is None else float(c.value)
+        return None
+
     def _report_details(self, x, parts, harmonic) -> dict:
         kern = self._kernel
         top = self.band.topology
@@ -509,6 +569,8 @@ class ImplicitDecomposer(HodgeDecomposer):
             "ker_H2_dim": kern["dim"], "spectral_gap": self.spectral_gap(),
             "rayleigh_quotients": kern["evals"][: 2 * self.genus + 2].tolist(),
             "rayleigh_h2": kern["rho"][: 2 * self.genus + 2].tolist(),
+            "harmonic_agreement": self._agreement(),
+            "ker_B_V_dim": self.ker_B_V_dim,
             "harmonic_method": self.harmonic_method, "metric": self.weights,
             "weights": self.weights, "tangential_residual": tangential,
             "refinement_steps": {"grad": self._solve_grad.last_steps,

@@ -44,20 +44,20 @@ def test_least_squares_reconstruction_from_many_vectors(torus):
     comp = harmonic_completion(torus, pts, h[t])
     assert comp.residual < 1e-12 and np.abs(comp.field - h).max() < 1e-10 * np.abs(h).max()
     # (b) the smooth harmonic field e_phi / rho: the least-squares fit leaves the band's
-    # discretisation misfit (measured 0.23 on the default crossing-tet band, whose harmonic
-    # space is ~28% off the smooth field: docs/implicit.md); the completed field still points
-    # along e_phi / rho (cosine measured 0.96)
+    # discretisation misfit (measured 0.048 with the default surface weights; 0.23 with the
+    # report's volume weights, whose harmonic space is ~28% off the smooth field:
+    # docs/implicit.md); the completed field points along e_phi / rho
     rho2 = pts[:, 0] ** 2 + pts[:, 1] ** 2
     u = np.stack([-pts[:, 1] / rho2, pts[:, 0] / rho2, np.zeros(len(pts))], axis=1)
     comp = harmonic_completion(torus, pts, u)
-    assert 0.05 < comp.residual < 0.35
+    assert 0.01 < comp.residual < 0.08
     c = torus.V[torus.T].mean(axis=1)
     r2 = c[:, 0] ** 2 + c[:, 1] ** 2
     ref = np.stack([-c[:, 1] / r2, c[:, 0] / r2, np.zeros(len(c))], axis=1)
     M = torus.mass["M_T"][::3]
     cos = (np.einsum("ij,ij->i", comp.field, ref) @ M) / np.sqrt(
         (np.einsum("ij,ij->i", comp.field, comp.field) @ M) * (np.einsum("ij,ij->i", ref, ref) @ M))
-    assert cos > 0.9, cos
+    assert cos > 0.99, cos                   # measured 0.998 (0.96 with volume weights)
 
 
 def test_bad_input(torus):

@@ -1,8 +1,8 @@
 """Implicit Helmholtz-Hodge decomposition on tetrahedral bands (report Section 2,
 ``hodge.implicit``): agreement with the dense oracle of the report's formulas on small bands,
 the tilde identities of report 2.4, the report's harmonic selection against the Rayleigh one,
-structure on the default bands, known answers, convergence on the level-set mesh M0 under grid
-refinement, bad input.
+structure on the default bands, known answers, bad input (convergence on the level-set mesh M0
+under grid refinement: tests/test_implicit_convergence.py).
 
 Conventions of this file: fields on the band are flattened ``(3k,)`` (columns ``(3k, m)``);
 ``M`` is the diagonal tet mass ``M_T`` (tet volume on each component); "relative" errors are
@@ -11,7 +11,6 @@ measured against the size of the terms that cancel (:func:`cancellation_residual
 tolerance is scale-free.
 """
 
-from functools import cache
 from types import SimpleNamespace
 
 import numpy as np
@@ -20,9 +19,8 @@ import scipy.sparse as sp
 from oracle.implicit_reference import ReferenceImplicit
 
 import meshing
-from dec import TopologyError
+from dec import SimplicialComplex, TopologyError
 from dec import primitives as P
-from hodge import Decomposer
 from hodge import implicit_operators as iop
 from hodge import operators as ops
 from hodge.implicit import ImplicitDecomposer, decompose_implicit
@@ -140,7 +138,8 @@ def oracle(request):
     build, genus, _ = SMALL_BANDS[request.param]
     band = build()
     ref = ReferenceImplicit(band.V, band.T, band.values - band.level, band.surface)
-    dcp = ImplicitDecomposer(band)
+    # the oracle transcribes the report: its volume weights, the remainder kept apart
+    dcp = ImplicitDecomposer(band, weights="volume", remainder="separate")
     MT = dcp.mass["M_T"]
     return SimpleNamespace(name=request.param, band=band, ref=ref, dcp=dcp, genus=genus,
                            MT=MT, K_ref=m_orthonormal(ref.ker_H2, MT))
@@ -221,7 +220,7 @@ def test_report_selection_against_rayleigh(oracle):
     band, MT, two_g, L_H = oracle.band, oracle.MT, 2 * oracle.genus, oracle.ref.L_H
     k = len(band.T)
     ray = oracle.dcp.harmonic_basis()
-    rep = ImplicitDecomposer(band, harmonic="report").harmonic_basis()
+    rep = ImplicitDecomposer(band, harmonic="report", weights="volume").harmonic_basis()
     assert ray.shape == rep.shape == (two_g, k, 3)
     H_ray, H_rep = columns(ray), columns(rep)
     for H in (H_ray, H_rep):
@@ -232,9 +231,10 @@ def test_report_selection_against_rayleigh(oracle):
     assert np.trace(H_ray.T @ L_H @ H_ray) <= np.trace(H_rep.T @ L_H @ H_rep) * (1 + 1e-12)
     moved = []
     for seed in (1, 2):
-        other = ImplicitDecomposer(band, seed=seed, samples=20)
+        other = ImplicitDecomposer(band, seed=seed, samples=20, weights="volume")
         assert np.all(cosines(H_ray, columns(other.harmonic_basis()), MT) > 1 - 1e-8)
-        other_rep = ImplicitDecomposer(band, harmonic="report", seed=seed, samples=20)
+        other_rep = ImplicitDecomposer(band, harmonic="report", seed=seed, samples=20,
+                                       weights="volume")
         moved.append(cosines(H_rep, columns(other_rep.harmonic_basis()), MT).min())
     assert min(moved) < 1 - 1e-3, moved            # the report's pick depends on the basis
 
@@ -243,13 +243,17 @@ def test_report_selection_against_rayleigh(oracle):
 @pytest.fixture(scope="module", params=["torus", "genus2",
                                         pytest.param("wireframe", marks=pytest.mark.slow)])
 def default(request):
-    """Default band of a built-in shape, its decomposer and one random decomposition."""
+    """Default band of a built-in shape, its decomposer (default settings: surface weights,
+    the kernel remainder in the curl-free part) and one random decomposition; ``MT`` is the
+    decomposition's inner product (the level-set area per tet), ``sep`` the decomposer that
+    keeps the remainder apart."""
     shape = getattr(meshing.shapes, request.param)()
     band = meshing.tet_band(shape)
     dcp = ImplicitDecomposer(band)
     v = random_field(len(band.T))
     return SimpleNamespace(name=request.param, shape=shape, band=band, dcp=dcp, v=v,
-                           res=dcp.decompose(v), MT=dcp.mass["M_T"])
+                           res=dcp.decompose(v), MT=dcp.M,
+                           sep=ImplicitDecomposer(band, remainder="separate"))
 
 
 def test_default_band_harmonic_dimension_is_2g(default):
@@ -329,10 +333,15 @@ def test_default_band_known_answer_recovered(default):
         got = getattr(res, name).reshape(-1)
         assert mnorm(got - w, MT) < 1e-8, name
         assert np.abs(got - w).max() < 1e-8 * np.abs(w).max(), name
-    assert mnorm(res.remainder, MT) < 1e-8
-    # the potentials produce the parts
-    assert mnorm(dcp.G_phi @ res.f - res.curl_free.reshape(-1), MT) < 1e-12
-    assert mnorm(dcp.C_phi.T @ res.g / MT - res.div_free.reshape(-1), MT) < 1e-12
+    assert np.all(res.remainder == 0)          # joined the curl-free part (the default)
+    assert res.report["kernel_remainder"] < 1e-8
+    # the potentials produce the range parts (the remainder kept apart)
+    sep = default.sep.decompose(sum(want.values()).reshape(k, 3))
+    assert mnorm(sep.remainder, MT) < 1e-8
+    np.testing.assert_allclose(sep.curl_free + sep.remainder, res.curl_free, rtol=0,
+                               atol=1e-13 * np.abs(res.curl_free).max())
+    assert mnorm(dcp.G_phi @ sep.f - sep.curl_free.reshape(-1), MT) < 1e-12
+    assert mnorm(dcp.C_phi.T @ sep.g / MT - sep.div_free.reshape(-1), MT) < 1e-12
 
 
 def test_default_band_surface_restrictions(default):
@@ -352,8 +361,17 @@ def test_default_band_surface_restrictions(default):
         np.testing.assert_array_equal(s, getattr(res, name)[band.surface.face_tet])
         assert np.abs(np.einsum("ij,ij->i", s, n0)).max() < 1e-11 * np.abs(s).max()
     np.testing.assert_allclose(surf["f0"], band.B_V @ res.f, rtol=0, atol=0)
-    grad0 = (ops.gradient(V0, F0, len(V0)) @ surf["f0"]).reshape(-1, 3)
-    assert np.abs(grad0 - surf["curl_free"]).max() < 1e-10 * np.abs(surf["curl_free"]).max()
+    # with the remainder kept apart, the curl-free part on M0 is the gradient of f0
+    sep = default.sep.decompose(default.v)
+    cf0 = sep.surface["curl_free"]
+    grad0 = (ops.gradient(V0, F0, len(V0)) @ sep.surface["f0"]).reshape(-1, 3)
+    assert np.abs(grad0 - cf0).max() < 1e-10 * np.abs(cf0).max()
+    # the kernel remainder that the default adds to it is curl-free on M0 as well (a
+    # gradient, never harmonic): measured |C0 r| / (|C0| |r|) <= 1e-13
+    rem0 = surf["curl_free"] - cf0
+    assert np.abs(rem0).max() > 1e-4 * np.abs(cf0).max()        # not vacuous
+    C0 = ops.curl(SimplicialComplex(F0, points=V0), V0)
+    assert cancellation_residual(C0, rem0.reshape(-1, 1)) < 1e-10
 
 
 def test_sphere_default_band_has_no_harmonic_part():
@@ -400,175 +418,8 @@ def test_input_field_not_mutated():
     np.testing.assert_array_equal(v, keep)
 
 
-# ================================================================================ 3. convergence
-R_TORUS, r_TORUS = 1.0, 0.4
-
-
-def _tangent(w, n):
-    return w - np.einsum("ij,ij->i", w, n)[:, None] * n
-
-
-def closest_point(kind, X):
-    """Closest point on the exact surface and its unit normal (sphere: x/|x|; torus: the
-    nearest point of the tube around the core circle of radius R)."""
-    if kind == "sphere":
-        n = X / np.linalg.norm(X, axis=1)[:, None]
-        return n, n
-    rho = np.hypot(X[:, 0], X[:, 1])
-    core = np.column_stack([R_TORUS * X[:, 0] / rho, R_TORUS * X[:, 1] / rho,
-                            np.zeros(len(X))])
-    n = (X - core) / np.linalg.norm(X - core, axis=1)[:, None]
-    return core + r_TORUS * n, n
-
-
-def analytic_parts(kind, X):
-    """Fields with known Helmholtz-Hodge parts, extended constantly along the normals
-    (evaluated at the closest point). Sphere: grad_S f with f = xy + x^2 + z^3, and n x grad_S
-    g with g = xz - y^2 z. Torus: grad_S f with f = xy + yz, n x grad_S g with g = x^2 + z, and
-    the harmonic 0.7 e_phi/rho - 1.3 n x (e_phi/rho) (e_phi/rho = grad of the azimuth; its
-    rotation is harmonic too)."""
-    p, n = closest_point(kind, X)
-    x, y, z = p.T
-    zero, one = np.zeros_like(x), np.ones_like(x)
-    if kind == "sphere":
-        grad_f = _tangent(np.stack([y + 2 * x, x, 3 * z ** 2], axis=1), n)
-        grad_g = _tangent(np.stack([z, -2 * y * z, x - y ** 2], axis=1), n)
-        return {"curl_free": grad_f, "div_free": np.cross(n, grad_g)}
-    grad_f = _tangent(np.stack([y, x + z, y], axis=1), n)
-    grad_g = _tangent(np.stack([2 * x, zero, one], axis=1), n)
-    rho2 = x ** 2 + y ** 2
-    h1 = np.stack([-y / rho2, x / rho2, zero], axis=1)
-    return {"curl_free": grad_f, "div_free": np.cross(n, grad_g),
-            "harmonic": 0.7 * h1 - 1.3 * np.cross(n, h1)}
-
-
-@cache
-def refinement_level(kind, resolution):
-    """Band, analytic fields at tet centroids and at M0 face centroids, M0 areas/normals."""
-    shape = meshing.shapes.sphere() if kind == "sphere" else \
-        meshing.shapes.torus(R_TORUS, r_TORUS)
-    band = meshing.tet_band(shape, resolution=resolution)
-    V0, F0 = band.V0, band.F0
-    return SimpleNamespace(
-        band=band, h=band.spacing,
-        on_tets=analytic_parts(kind, band.V[band.T].mean(axis=1)),
-        on_m0=analytic_parts(kind, V0[F0].mean(axis=1)),
-        area=ops.face_areas(V0, F0), n0=ops.face_normals(V0, F0))
-
-
-def m0_error(level, got, want):
-    """Area-weighted L2 error on M0, relative to the reference field."""
-    return m0_norm(level, got - want) / m0_norm(level, want)
-
-
-def m0_norm(level, u):
-    return float(np.sqrt((level.area * (u ** 2).sum(1)).sum()))
-
-
-def rate(hs, errs):
-    return float(np.polyfit(np.log(hs), np.log(errs), 1)[0])
-
-
-TORUS_RES = (20, 28, 40)        # 3304, 7064, 13824 tets (spacing 0.175, 0.125, 0.0875)
-SPHERE_RES = (12, 18, 27)       # 1872, 3972, 9174 tets (spacing 0.217, 0.144, 0.0963)
-
-
-@pytest.fixture(scope="module")
-def torus_levels():
-    out = []
-    for res in TORUS_RES:
-        lev = refinement_level("torus", res)
-        dcp = ImplicitDecomposer(lev.band)
-        k = len(lev.band.T)
-        mix = sum(lev.on_tets.values())
-        explicit = Decomposer(lev.band.V0, lev.band.F0)
-        surf = ImplicitDecomposer(lev.band, metric="surface")
-        out.append(SimpleNamespace(
-            level=lev, grad=dcp.decompose(lev.on_tets["curl_free"]),
-            mix=dcp.decompose(mix.reshape(k, 3)),
-            mix_surface=surf.decompose(mix.reshape(k, 3)),
-            explicit_grad=explicit.decompose(_tangent(lev.on_m0["curl_free"], lev.n0)),
-            explicit_mix=explicit.decompose(_tangent(sum(lev.on_m0.values()), lev.n0))))
-    return out
-
-
-def test_explicit_decomposition_of_the_analytic_fields_converges_on_m0(torus_levels):
-    """Yardstick: the explicit decomposition (report Section 1) of the same fields sampled on
-    the M0 meshes recovers each analytic part at O(h). Measured errors curl-free 0.0945,
-    0.0672, 0.0455 (rate 1.06), divergence-free 0.0917, 0.0667, 0.0448 (1.03), harmonic
-    0.0990, 0.0646, 0.0469 (1.08)."""
-    hs = [t.level.h for t in torus_levels]
-    for name in ("curl_free", "div_free", "harmonic"):
-        errs = [m0_error(t.level, getattr(t.explicit_mix, name), t.level.on_m0[name])
-                for t in torus_levels]
-        assert errs[0] > errs[1] > errs[2], (name, errs)
-        assert 0.8 < rate(hs, errs) < 1.4, (name, rate(hs, errs), errs)
-
-
-def test_convergence_torus_gradient_field(torus_levels):
-    """A pure surface gradient: the implicit curl-free part on M0 converges at O(h), and so
-    does its difference with the explicit one. Measured: implicit error 0.140, 0.0917,
-    0.0657 (rate 1.09); implicit - explicit 0.105, 0.0630, 0.0476 (1.14); leak into the
-    divergence-free part 0.102, 0.0686, 0.0488 (1.06)."""
-    hs = [t.level.h for t in torus_levels]
-    got = [t.grad.surface["curl_free"] for t in torus_levels]
-    checks = {
-        "implicit": [m0_error(t.level, g, t.level.on_m0["curl_free"])
-                     for t, g in zip(torus_levels, got, strict=True)],
-        "implicit - explicit": [m0_error(t.level, g, t.explicit_grad.curl_free)
-                                for t, g in zip(torus_levels, got, strict=True)],
-        "leak": [m0_norm(t.level, t.grad.surface["div_free"])
-                 / m0_norm(t.level, t.level.on_m0["curl_free"]) for t in torus_levels],
-    }
-    for what, errs in checks.items():
-        assert errs[0] > errs[1] > errs[2], (what, errs)
-        assert 0.8 < rate(hs, errs) < 1.5, (what, rate(hs, errs), errs)
-
-
-def test_convergence_torus_all_parts_surface_metric(torus_levels):
-    """With ``metric="surface"`` (each tet weighted by the M0 area inside it, a quadrature of
-    the surface L2 product) every part of grad_S f + n x grad_S g + h is recovered on M0 at
-    O(h), and the implicit parts approach the explicit ones. Measured errors: curl-free 0.139,
-    0.0906, 0.0645; divergence-free 0.130, 0.0890, 0.0614; harmonic 0.109, 0.0714, 0.0513
-    (rates 1.06, 1.05, 1.05 over resolutions 20-56)."""
-    hs = [t.level.h for t in torus_levels]
-    for name in ("curl_free", "div_free", "harmonic"):
-        errs = [m0_error(t.level, t.mix_surface.surface[name], t.level.on_m0[name])
-                for t in torus_levels]
-        diffs = [m0_error(t.level, t.mix_surface.surface[name], getattr(t.explicit_mix, name))
-                 for t in torus_levels]
-        assert errs[0] > errs[1] > errs[2], (name, errs)
-        assert 0.85 < rate(hs, errs) < 1.3, (name, rate(hs, errs), errs)
-        assert diffs[0] > diffs[1] > diffs[2], (name, "explicit", diffs)
-        assert rate(hs, diffs) > 0.7, (name, rate(hs, diffs), diffs)
-
-
-def test_volume_metric_of_the_report_does_not_converge(torus_levels):
-    """The report's M_T (tet volumes) weights each tet by its volume, whose ratio to the M0
-    area inside it varies by 2-3 orders of magnitude at the grid scale on a crossing-tet band:
-    rotated gradients and harmonic fields then leak into Im G_phi at O(1). Measured errors on
-    M0: curl-free 0.477, 0.532, 0.479; divergence-free 0.243, 0.263, 0.238; harmonic 0.306,
-    0.325, 0.286 (rates -0.00, 0.04, 0.10). This test pins that finding (docs/implicit.md);
-    it fails if the volume metric starts to converge."""
-    hs = [t.level.h for t in torus_levels]
-    for name in ("curl_free", "div_free", "harmonic"):
-        errs = [m0_error(t.level, t.mix.surface[name], t.level.on_m0[name])
-                for t in torus_levels]
-        assert min(errs) > 0.15 and rate(hs, errs) < 0.4, (name, rate(hs, errs), errs)
-
-
-def sphere_decompositions(fields, metric="volume"):
-    out = []
-    for res in SPHERE_RES:
-        lev = refinement_level("sphere", res)
-        # max_samples only bounds the sampling of ker H2 (so that the known failure below is
-        # cheap); 2g + 12 = 12 samples suffice on a genus-0 band whose ker H2 is trivial
-        dcp = ImplicitDecomposer(lev.band, max_samples=24, metric=metric)
-        k = len(lev.band.T)
-        out.append((lev, dcp.decompose(sum(lev.on_tets[f] for f in fields).reshape(k, 3))))
-    return out
-
-
+# ================================================================================ 3. genus 0
+# (convergence under refinement: tests/test_implicit_convergence.py)
 def test_genus0_band_with_trivial_ker_H2_decomposes():
     """Regression: the rank of the sampled P_H fields is counted relative to the inputs, so a
     trivial ker H2 (round-off samples, 5.7e-15 of the input here) gives dimension 0."""
@@ -580,28 +431,6 @@ def test_genus0_band_with_trivial_ker_H2_decomposes():
     assert res.report["ker_H2_dim"] == res.report["harmonic_dim"] == 0
     assert res.report["kernel_remainder"] < 1e-8
     assert res.report["orthogonality_residual"] < 1e-10
-
-
-def test_convergence_sphere_gradient_field():
-    """Measured with the (private) projections the decomposition would use: curl-free error
-    0.122, 0.0816, 0.0545 on M0 (rate 0.99)."""
-    levels = sphere_decompositions(["curl_free"])
-    hs = [lev.h for lev, _ in levels]
-    errs = [m0_error(lev, res.surface["curl_free"], lev.on_m0["curl_free"])
-            for lev, res in levels]
-    assert errs[0] > errs[1] > errs[2], errs
-    assert 0.8 < rate(hs, errs) < 1.4, (rate(hs, errs), errs)
-
-
-def test_convergence_sphere_all_parts_surface_metric():
-    """Surface metric on the sphere: curl-free 0.117, 0.0796, 0.0531 (rate 0.97),
-    divergence-free 0.164, 0.110, 0.0736 (0.99)."""
-    levels = sphere_decompositions(["curl_free", "div_free"], metric="surface")
-    hs = [lev.h for lev, _ in levels]
-    for name in ("curl_free", "div_free"):
-        errs = [m0_error(lev, res.surface[name], lev.on_m0[name]) for lev, res in levels]
-        assert errs[0] > errs[1] > errs[2], (name, errs)
-        assert 0.85 < rate(hs, errs) < 1.3, (name, rate(hs, errs), errs)
 
 
 # ================================================================================ 4. bad input
