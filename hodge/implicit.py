@@ -77,7 +77,7 @@ import scipy.sparse as sp
 
 from dec import TopologyError
 from dec._validate import as_field, as_int, as_real
-from dec.geometry import TINY, VANISH_RTOL, tangent_frames, triangle_areas
+from dec.geometry import TINY, tangent_frames, triangle_areas
 from dec.projection import (
     Check,
     HarmonicSpace,
@@ -90,8 +90,8 @@ from dec.projection import (
 from dec.solvers import PSDSolver, lu_factor, spd_factor
 from hodge import implicit_operators as iop
 
-__all__ = ["COSINE_MIN", "COSINE_MIN_VOLUME", "RAYLEIGH_THRESHOLD", "WEIGHTS", "ImplicitDecomposer",
-           "ImplicitDecomposition", "decompose_implicit"]
+__all__ = ["COSINE_MIN", "COSINE_MIN_VOLUME", "RAYLEIGH_THRESHOLD", "SURFACE_FLOOR", "WEIGHTS",
+           "ImplicitDecomposer", "ImplicitDecomposition", "decompose_implicit", "ker_B_V_dim"]
 
 #: Inner products of the implicit decomposition (``weights=``).
 WEIGHTS = ("volume", "surface")
@@ -108,30 +108,39 @@ CROSS_CHECK_MAX_FACES = 50_000
 EXTRA_SAMPLES, MAX_SAMPLES = 12, 400
 #: Rank tolerance of the projected samples, relative to the size of the inputs.
 SAMPLE_RANK_TOL = 1e-8
-#: Level-set area per tet below this times the largest counts as none (``weights="surface"``).
-EMPTY_AREA = VANISH_RTOL
+#: Floor of the surface weights, relative to the mean level-set area per tet: a tet that the
+#: level set barely cuts (a corner within 1e-3 h of a grid vertex holds ~1e-7 of the mean
+#: area) would make the two Laplacians as ill-conditioned as its area is small (refinement
+#: then stalls at 1.4e-12); with the floor the weights span at most 1 / SURFACE_FLOOR.
+SURFACE_FLOOR = 1e-3
 
 
-def _check_crossing_band(band, surface_components: int) -> int:
-    r""":math:`\dim\ker B_V`, refusing a band where it exceeds the number of level-set
-    components (the sparse reformulation of the module docstring needs
-    :math:`\ker B_V = \operatorname{span}(\phi)` per component).
+def ker_B_V_dim(band) -> int:
+    r""":math:`\dim\ker B_V` of a band, exactly, without a rank computation.
 
     Row ``i`` of :math:`B_V` is :math:`(1 - t) f_a + t f_b` on the crossing edge ``(a, b)``;
     on a connected set of crossing edges these equations fix ``f`` up to one factor (and
     :math:`\phi`, nonzero off the level, is a solution), and a vertex on no crossing edge is
-    free. So :math:`\dim\ker B_V` is exactly the number of connected components of the graph
-    of band vertices and crossing edges: one per level-set component on a band of crossing
+    free. So :math:`\dim\ker B_V` is the number of connected components of the graph of
+    band vertices and crossing edges: one per level-set component on a band of crossing
     tets (every vertex of a crossing tet lies on a crossing edge), more on a band with
     rings, a width or a whole user mesh."""
     from scipy.sparse.csgraph import connected_components
 
-    BV = band.surface.B_V
-    n = BV.shape[1]
+    n = band.surface.B_V.shape[1]
     E = band.surface.vertex_edge
     graph = sp.csr_matrix((np.ones(len(E)), (E[:, 0], E[:, 1])), shape=(n, n))
-    dim = int(connected_components(graph, directed=False)[0])
+    return int(connected_components(graph, directed=False)[0])
+
+
+def _check_crossing_band(band, surface_components: int) -> int:
+    r""":func:`ker_B_V_dim`, refusing a band where it exceeds the number of level-set
+    components (the sparse reformulation of the module docstring needs
+    :math:`\ker B_V = \operatorname{span}(\phi)` per component)."""
+    dim = ker_B_V_dim(band)
     if dim != surface_components:
+        n = band.surface.B_V.shape[1]
+        E = band.surface.vertex_edge
         lonely = int(n - np.count_nonzero(np.bincount(E.ravel(), minlength=n)))
         raise ValueError(
             f"dim ker B_V = {dim}, but the level set has {surface_components} component(s): "
@@ -252,24 +261,20 @@ class ImplicitDecomposer(HodgeDecomposer):
 
     def _metric_weights(self, weights: str) -> np.ndarray:
         r"""Diagonal (``3|T|``) of the inner product of the decomposition: ``"volume"`` is the
-        report's :math:`M_T` (tet volumes); ``"surface"`` weights each tet by the area of the
-        level-set mesh :math:`\mathcal{M}^0` inside it, a quadrature of the surface
-        :math:`L^2` product :math:`\int_{S_0} u \cdot v` (tets without level-set area are
-        refused)."""
+        report's :math:`M_T` (tet volumes); ``"surface"`` weights each tet by the area
+        :math:`A_t` of the level-set mesh :math:`\mathcal{M}^0` inside it, a quadrature of the
+        surface :math:`L^2` product :math:`\int_{S_0} u \cdot v`, plus a floor:
+        :math:`w_t = A_t + \eta \bar A` with :math:`\eta` = :data:`SURFACE_FLOOR` and
+        :math:`\bar A` the mean area (bounded conditioning when the level set only grazes a
+        tet; the floor changes the measured errors on M0 by < 1 % of their size)."""
         if weights == "volume":
             return self.mass["M_T"]
         if weights != "surface":
             raise ValueError(f"weights (metric) must be 'volume' or 'surface', got {weights!r}")
         surf = self.band.surface
-        V0, F0 = surf.V0, surf.F0
-        area = triangle_areas(V0, F0)
+        area = triangle_areas(surf.V0, surf.F0)
         w = np.bincount(surf.face_tet, weights=area, minlength=len(self.T))
-        empty = np.nonzero(w <= EMPTY_AREA * w.max())[0]
-        if empty.size:
-            raise ValueError(f"weights='surface' needs level-set area in every tet; "
-                             f"{empty.size} tet(s) have none (use the crossing-tet band of "
-                             "tet_band, or weights='volume')")
-        return np.repeat(w, 3)
+        return np.repeat(w + SURFACE_FLOOR * float(w.mean()), 3)
 
     # ---------------------------------------------------------------- discretisation
     def _build_inner_product(self) -> InnerProduct:
