@@ -167,7 +167,11 @@ class InnerProduct:
 
     def inner(self, a: np.ndarray, b: np.ndarray):
         """``a^T M b`` (a number for vectors, a matrix for blocks of columns; blocks are
-        summed over row chunks, so no field-sized temporary is made)."""
+        summed over row chunks, so no field-sized temporary is made). ``a`` may also be a
+        basis kept as factors (with ``rmatmat(y) = a^T y``, e.g. the harmonic basis of
+        :class:`hodge.explicit.Decomposer`)."""
+        if hasattr(a, "rmatmat"):
+            return a.rmatmat(self.apply(b))
         if self.diagonal is None or b.ndim == 1 or len(b) <= ROW_CHUNK:
             return a.T @ self.apply(b)
         out = None
@@ -570,12 +574,14 @@ class ProjectionCore:
             probe = np.sqrt(np.clip(np.diag(Kp), 0.0, None))
             if probe.max() <= HARMONIC_TOL / (4.0 * np.sqrt(d)):
                 return np.full(d, float(probe.max() * np.sqrt(d))), np.eye(d)
-        sig2, U = np.linalg.eigh(self.range_gram(Q))
+        sig2, U = np.linalg.eigh(self.range_gram(np.asarray(Q)))
         return np.sqrt(np.clip(sig2, 0.0, None)), U
 
     def certify(self, space: HarmonicSpace) -> tuple[np.ndarray, HarmonicCertificate]:
         """M-orthonormal basis of the harmonic directions of ``space`` and its certificate."""
-        B = np.asarray(space.basis, dtype=np.float64)
+        # an orthonormal basis is used as given (it may be kept as factors: ``B @ c``,
+        # ``B.shape``, ``inner(B, x)``; materialised only on the slow path below)
+        B = space.basis if space.orthonormal else np.asarray(space.basis, dtype=np.float64)
         if B.ndim != 2 or B.shape[0] != self.inner.n:
             raise ValueError(f"harmonic basis must have shape ({self.inner.n}, d), got "
                              f"{B.shape}")

@@ -118,6 +118,87 @@ def face_mass_weights(sc: SimplicialComplex, kind: str = "area") -> np.ndarray:
     return w
 
 
+class FactoredFieldBasis:
+    r"""An ``(3m, r)`` basis of face fields kept as its factors,
+    :math:`Q = \Lambda - G\,\Pi` (:math:`\Lambda` sparse ``(3m, r)``, :math:`G` the sparse
+    gradient, :math:`\Pi` a dense potential block ``(p, r)``): the harmonic basis of
+    :class:`Decomposer`, whose columns are cocycle fields :math:`L W R` (supported on a few
+    faces along dual paths) minus gradients of the potentials :math:`P R`.
+
+    It takes :math:`(p + \text{nnz}(\Lambda)) / 3m` of the memory of the dense array (at 1e6
+    faces and 101 fields: 0.4 GB instead of 2.4 GB) and each product reads the potential block
+    instead of the dense basis. Supports what the projection core does with a basis:
+    ``shape``, ``Q @ c`` (vector or block), ``Q.T @ y`` / :meth:`rmatmat`, row slices
+    ``Q[lo:hi]`` (dense rows) and ``np.asarray(Q)`` / :meth:`toarray` / :meth:`copy` (the
+    dense array)."""
+
+    ndim = 2
+    dtype = np.dtype(np.float64)
+
+    def __init__(self, local: sp.csr_matrix, G: sp.csr_matrix, potentials: np.ndarray) -> None:
+        self._local, self._G, self._pot = sp.csr_matrix(local), G, potentials
+        self._GT = G.T.tocsr()
+        self.shape = (G.shape[0], potentials.shape[1])
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes held by the factors (the gradient is the decomposer's)."""
+        L = self._local
+        return int(self._pot.nbytes + L.data.nbytes + L.indices.nbytes + L.indptr.nbytes
+                   + self._GT.data.nbytes + self._GT.indices.nbytes + self._GT.indptr.nbytes)
+
+    def __matmul__(self, c):
+        c = np.asarray(c, dtype=np.float64)
+        out = self._G @ (self._pot @ c)
+        np.negative(out, out=out)
+        out += self._local @ c
+        return out
+
+    def rmatmat(self, y):
+        """:math:`Q^T y` for a field ``(3m,)`` or a block ``(3m, k)``."""
+        y = np.asarray(y, dtype=np.float64)
+        return self._local.T @ y - self._pot.T @ (self._GT @ y)
+
+    @property
+    def T(self):
+        return _Adjoint(self)
+
+    def __getitem__(self, key):
+        if isinstance(key, slice):
+            lo, hi, step = key.indices(self.shape[0])
+            if step == 1:
+                out = self._G[lo:hi] @ self._pot
+                np.negative(out, out=out)
+                out += self._local[lo:hi] @ np.eye(self.shape[1])
+                return out
+        return self.toarray()[key]
+
+    def toarray(self) -> np.ndarray:
+        """The dense ``(3m, r)`` array."""
+        return self @ np.eye(self.shape[1])
+
+    def copy(self) -> np.ndarray:
+        return self.toarray()
+
+    def __array__(self, dtype=None, copy=None):
+        out = self.toarray()
+        return out if dtype is None else out.astype(dtype, copy=False)
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+
+class _Adjoint:
+    """``Q.T`` of a :class:`FactoredFieldBasis`: ``Q.T @ y``."""
+
+    def __init__(self, basis: FactoredFieldBasis) -> None:
+        self._basis = basis
+        self.shape = basis.shape[::-1]
+
+    def __matmul__(self, y):
+        return self._basis.rmatmat(y)
+
+
 class Decomposition(HodgeDecomposition):
     """Result of :meth:`Decomposer.decompose`: ``curl_free``, ``div_free``, ``harmonic``
     (``(m, 3)`` face fields), the potentials ``f`` (vertices) and ``g`` (edges), ``report``
@@ -402,11 +483,12 @@ class Decomposer(HodgeDecomposer):
                              "probes P"),
             ), orthonormal=True)
 
-    def _orthonormal_harmonic_fields(self, W, rng_V, solver_V) -> tuple[np.ndarray, float]:
-        r"""M-orthonormal basis ``Q`` (``(3m, r)``) of the fields :math:`U = L W - G P`
-        (:math:`L` = :func:`hodge.operators.local_potential_operator`, :math:`P = L_V^{+} D L
-        W` the exact part, so :math:`D U = 0`), and the orthonormality error of ``Q`` on
-        random probes.
+    def _orthonormal_harmonic_fields(self, W, rng_V,
+                                     solver_V) -> tuple[FactoredFieldBasis, float]:
+        r"""M-orthonormal basis ``Q`` (``(3m, r)``, a :class:`FactoredFieldBasis`) of the
+        fields :math:`U = L W - G P` (:math:`L` =
+        :func:`hodge.operators.local_potential_operator`, :math:`P = L_V^{+} D L W` the exact
+        part, so :math:`D U = 0`), and the orthonormality error of ``Q`` on random probes.
 
         Built without field-sized temporaries: :math:`L W` is sparse (a cocycle lives on one
         dual-tree path), the Poisson solves run in blocks of :data:`BASIS_BLOCK` columns, and
@@ -415,14 +497,15 @@ class Decomposer(HodgeDecomposer):
         :math:`P^T L_V P` of the expansion is :math:`P^T S`: 1e10 flops saved at 1e6 faces);
         with its eigenpairs :math:`(\lambda, V)`, :math:`Q = U V \Lambda^{-1/2}` (eigenvalues
         below :data:`dec.projection.GRAM_RANK_TOL` of the largest dropped, as
-        :meth:`dec.projection.InnerProduct.orthonormalise` does) is written row block by row
-        block into the one ``(3m, r)`` array: at 1e6 faces and 101 cocycles (2.4 GB) the only
-        field-sized one."""
+        :meth:`dec.projection.InnerProduct.orthonormalise` does) is kept as its factors
+        :math:`L W R` (sparse) and :math:`P R` (potentials): no field-sized array at all (the
+        dense basis would take 2.4 GB at 1e6 faces and 101 cocycles)."""
         m3 = 3 * len(self.F)
         W = sp.csc_matrix(W)                  # a dense array of cocycles is accepted too
         d = W.shape[1]
         if d == 0:
-            return np.zeros((m3, 0)), 0.0
+            return FactoredFieldBasis(sp.csr_matrix((m3, 0)), rng_V.A,
+                                      np.zeros((rng_V.A.shape[1], 0))), 0.0
         ip = self.inner_product
         G = rng_V.A
         LW = (ops.local_potential_operator(self.complex, self.V, self.F) @ W).tocsr()
@@ -442,12 +525,9 @@ class Decomposer(HodgeDecomposer):
         r = R.shape[1]
         for lo in range(0, len(P), ROW_CHUNK):                    # P <- P R in place
             P[lo:lo + ROW_CHUNK, :r] = P[lo:lo + ROW_CHUNK] @ R
-        Q = G @ P[:, :r]                                    # the one field-sized array
-        del P
-        np.negative(Q, out=Q)
-        rows = np.nonzero(np.diff(LW.indptr))[0]           # the few rows where L W lives
-        Q[rows] += LW[rows] @ R
-        del LW, S
+        local = LW @ sp.csr_matrix(R)                              # rows of L W only
+        Q = FactoredFieldBasis(local, G, np.ascontiguousarray(P[:, :r]))
+        del P, LW, S
         if not r:
             return Q, 0.0
         probes = np.random.default_rng(0).standard_normal((r, BASIS_PROBES))
@@ -457,7 +537,7 @@ class Decomposer(HodgeDecomposer):
 
     @property
     def _harmonic(self) -> np.ndarray:
-        H = self._harmonic_matrix()
+        H = np.asarray(self._harmonic_matrix())
         return H.T.reshape(H.shape[1], len(self.F), 3)
 
     def harmonic_basis(self) -> np.ndarray:
