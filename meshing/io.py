@@ -1,17 +1,19 @@
 """Mesh files in and out (libigl, meshio) and conversions from/to open3d.
 
-Formats: triangle meshes ``.obj .off .ply .stl`` (read by strict Python parsers for OBJ and
-OFF and by meshio for PLY and STL, never by libigl's C++ readers, which abort the process on
-malformed files; polygons are split into fans, a face of fewer than 3 vertices or a
-non-integer index is an error; written by libigl; STL facets come unmerged and are welded by
-exact coordinate equality), tet or triangle meshes ``.vtu .vtk .msh .mesh`` (meshio;
-``.msh`` is written as Gmsh 4.1 binary). Every reader returns fresh ``(V, S)`` arrays: ``V``
-float64 (n, 3), ``S`` int64 (m, 3) triangles or (m, 4) tets (when a file holds both, the
-tets). Precision of a write/read round trip: ``.ply`` is written as binary PLY with float64
-coordinates (exact; libigl's ASCII PLY would keep only about 6 digits), ``.stl`` as binary STL
-(float32 by the format), ``.obj``/``.off`` as text with 15 significant digits (about 5e-15
-relative); the meshio formats are exact. Unreferenced vertices are kept in ``V`` (the complex
-built from ``S`` ignores them); :func:`read_mesh` reports their number in its ``info`` dict.
+Formats: triangle meshes ``.obj .off .ply .stl`` (read by strict Python parsers for OBJ, OFF
+and ASCII STL and by meshio for PLY, whose body is then checked against its header, and binary
+STL; never by libigl's C++ readers, which abort the process on malformed files; polygons are
+split into fans, a face of fewer than 3 vertices or a non-integer index is an error, and so is
+a file holding more or less than its header declares; written by libigl; STL facets come
+unmerged and are welded by exact coordinate equality), tet or triangle meshes ``.vtu .vtk .msh
+.mesh`` (meshio; ``.msh`` is written as Gmsh 4.1 binary). Every reader returns fresh ``(V, S)``
+arrays: ``V`` float64 (n, 3), ``S`` int64 (m, 3) triangles or (m, 4) tets (when a file holds
+both, the tets). Precision of a write/read round trip: ``.ply`` is written as binary PLY with
+float64 coordinates (exact; libigl's ASCII PLY would keep only about 6 digits), ``.stl`` as
+binary STL (float32 by the format), ``.obj``/``.off`` as text with 15 significant digits (about
+5e-15 relative); the meshio formats are exact. Unreferenced vertices are kept in ``V`` (the
+complex built from ``S`` ignores them); :func:`read_mesh` reports their number in its ``info``
+dict.
 
 Per-cell data (:func:`write_mesh` ``cell_data``): ``.vtu``, ``.vtk`` and ``.msh`` keep any
 number of named ``(m,)`` or ``(m, c)`` arrays exactly; ``.mesh`` (Medit) keeps one integer
@@ -29,6 +31,7 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+import re
 from pathlib import Path
 
 import numpy as np
@@ -162,8 +165,9 @@ def _uniform_block(lines: list[str], dtype, width: int | None = None):
 
 def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """A Wavefront OBJ: ``v x y z [w]`` and ``f a[/t[/n]] b c ...`` (1-based, negative =
-    relative); other statements (``vt``, ``vn``, ``g``, ``l``, ...) are skipped. Plain files
-    (comment-free ``v x y z`` and ``f a b c`` lines of one arity) are parsed by numpy."""
+    relative; 0 is an error); other statements (``vt``, ``vn``, ``g``, ``l``, ...) are
+    skipped. Plain files (comment-free ``v x y z`` and ``f a b c`` lines of one arity) are
+    parsed by numpy."""
     with open(path, encoding="utf-8", errors="replace") as fh:
         text = fh.read()
     if "#" not in text and "/" not in text:
@@ -191,6 +195,9 @@ def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
                 if len(idx) < 3:
                     raise MeshReadError(f"{path}: could not read as a mesh (line {lineno}: "
                                         f"a face with {len(idx)} vertices)")
+                if 0 in idx:              # 1-based: 0 would become the next vertex read
+                    raise MeshReadError(f"{path}: could not read as a mesh (line {lineno}: "
+                                        "vertex index 0; OBJ indices start at 1)")
                 n = len(verts)
                 idx = [i - 1 if i > 0 else n + i for i in idx]
                 if min(idx) < 0:
@@ -203,7 +210,8 @@ def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
 
 def _read_off(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """An OFF file: ``OFF`` (or counts on the same line), ``nv nf ne``, vertices, faces
-    ``k i_1 .. i_k`` (extra colour values ignored); comments and blank lines anywhere."""
+    ``k i_1 .. i_k`` (extra colour values ignored); comments and blank lines anywhere; exactly
+    ``nv + nf`` data lines (a line beyond the counts means a wrong count, not a line to drop)."""
     with open(path, encoding="utf-8", errors="replace") as fh:
         text = fh.read()
     if "#" not in text:
@@ -215,7 +223,7 @@ def _read_off(path: Path) -> tuple[np.ndarray, np.ndarray]:
                 nv, nf = int(head[0]), int(head[1])
                 vblock = _uniform_block(raw[2:2 + nv], np.float64, 3)
                 fblock = _uniform_block(raw[2 + nv:2 + nv + nf], np.int64)
-                if len(raw) >= 2 + nv + nf and vblock is not None and fblock is not None \
+                if len(raw) == 2 + nv + nf and vblock is not None and fblock is not None \
                         and fblock.shape[1] >= 4 and (fblock[:, 0] == fblock.shape[1] - 1).all():
                     return vblock, _triangulate(path, [("polygon", fblock[:, 1:])])
     lines = [(i, ln.split("#", 1)[0].split()) for i, ln in enumerate(text.splitlines(), 1)]
@@ -233,7 +241,7 @@ def _read_off(path: Path) -> tuple[np.ndarray, np.ndarray]:
     if len(head) < 2:
         raise MeshReadError(f"{path}: could not read as a mesh (line {lineno}: counts)")
     nv, nf = _ints(head[0], path, lineno), _ints(head[1], path, lineno)
-    if nv < 0 or nf < 0 or len(rest) < nv + nf:
+    if nv < 0 or nf < 0 or len(rest) != nv + nf:      # extra lines: a wrong count, refused
         raise MeshReadError(f"{path}: could not read as a mesh (the header declares {nv} "
                             f"vertices and {nf} faces, the file has {len(rest)} data lines)")
     verts = []
@@ -250,6 +258,172 @@ def _read_off(path: Path) -> tuple[np.ndarray, np.ndarray]:
                                 f"{k} vertices with {len(w) - 1} indices)")
         faces.append([_ints(t, path, i) for t in w[1:k + 1]])
     return np.array(verts, dtype=np.float64).reshape(-1, 3), _polygons(path, faces)
+
+
+# one facet of an ASCII STL, token by token (None: a number)
+_STL_FACET = ("facet", "normal", None, None, None, "outer", "loop",
+              "vertex", None, None, None, "vertex", None, None, None, "vertex", None, None, None,
+              "endloop", "endfacet")
+_STL_SOLID = re.compile(r"^[ \t]*(end)?solid(?:[ \t][^\n]*)?$", re.MULTILINE)
+
+
+def _stl_is_binary(path: Path) -> bool:
+    """Binary STL: 80 header bytes, a uint32 facet count ``n`` and ``50 n`` bytes of facets,
+    recognised by the size (an ASCII file may start with "solid" in either case)."""
+    size = path.stat().st_size
+    if size < 84:
+        return False
+    with open(path, "rb") as fh:
+        head = fh.read(84)
+    return 84 + 50 * int.from_bytes(head[80:84], "little") == size
+
+
+def _read_stl_ascii(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """An ASCII STL: ``solid [name]``, facets ``facet normal nx ny nz``, ``outer loop``,
+    three ``vertex x y z``, ``endloop``, ``endfacet``, then ``endsolid [name]`` (several solids
+    may follow each other). Keywords are matched case-insensitively token by token (line
+    breaks are free); anything else is an error, a missing ``endsolid`` included (a file
+    truncated after a facet). meshio's reader took the last three numbers of every line, so
+    a swapped, missing or extra line, or a vertex of four numbers, gave another mesh
+    silently. Facets come unwelded: three vertices each, ``F = [[0, 1, 2], [3, 4, 5], ..]``."""
+    with open(path, encoding="utf-8", errors="replace") as fh:
+        text = fh.read().lower()
+    marks = list(_STL_SOLID.finditer(text))
+    kinds = ["end" if m.group(1) else "solid" for m in marks]
+    if not marks or kinds != ["solid", "end"] * (len(marks) // 2) or len(marks) % 2 \
+            or text[:marks[0].start()].strip() or text[marks[-1].end():].strip() \
+            or any(text[a.end():b.start()].strip()
+                   for a, b in zip(marks[1::2], marks[2::2], strict=False)):
+        raise MeshReadError(f"{path}: could not read as a mesh (an ASCII STL is 'solid', "
+                            "facets, 'endsolid', with nothing outside)")
+    words = [i for i, w in enumerate(_STL_FACET) if w is not None]
+    nums = [i for i, w in enumerate(_STL_FACET) if w is None]
+    coords = []
+    for k, (a, b) in enumerate(zip(marks[0::2], marks[1::2], strict=True)):
+        tokens = text[a.end():b.start()].split()
+        if len(tokens) % len(_STL_FACET):
+            raise MeshReadError(f"{path}: could not read as a mesh (solid {k}: "
+                                f"{len(tokens)} tokens are not whole facets of "
+                                f"{len(_STL_FACET)} tokens 'facet normal nx ny nz outer loop "
+                                "vertex x y z (x3) endloop endfacet')")
+        arr = np.array(tokens, dtype=object).reshape(-1, len(_STL_FACET))
+        ok = np.ones(len(arr), dtype=bool)
+        for i in words:
+            ok &= arr[:, i] == _STL_FACET[i]
+        if not ok.all():
+            f = int(np.flatnonzero(~ok)[0])
+            raise MeshReadError(f"{path}: could not read as a mesh (solid {k}, facet {f}: "
+                                f"{' '.join(arr[f])[:160]!r} is not 'facet normal nx ny nz outer "
+                                "loop vertex x y z (x3) endloop endfacet')")
+        try:
+            xyz = arr[:, nums].astype(np.float64)
+        except ValueError as exc:
+            raise MeshReadError(f"{path}: could not read as a mesh (solid {k}: a coordinate "
+                                f"that is not a number: {_first_line(exc)})") from None
+        coords.append(xyz[:, 3:].reshape(-1, 3))        # normals parsed, not kept
+    V = np.concatenate(coords) if coords else np.zeros((0, 3))
+    return V, np.arange(len(V), dtype=np.int64).reshape(-1, 3)
+
+
+_PLY_SIZE = {"char": 1, "uchar": 1, "int8": 1, "uint8": 1, "short": 2, "ushort": 2,
+             "int16": 2, "uint16": 2, "int": 4, "uint": 4, "int32": 4, "uint32": 4,
+             "float": 4, "float32": 4, "int64": 8, "uint64": 8, "double": 8, "float64": 8}
+
+
+def _ply_layout(path: Path):
+    """``(format, [(element, count, properties)], body offset)`` of a PLY header that meshio
+    has accepted; a property is a type name, or ``(count type, item type)`` for a list."""
+    elements: list = []
+    fmt = None
+    with open(path, "rb") as fh:
+        fh.readline()
+        for raw in fh:
+            w = raw.decode().split()
+            if not w or w[0] in ("comment", "obj_info"):
+                continue
+            if w == ["end_header"]:
+                return fmt, elements, fh.tell()
+            if w[0] == "format":
+                fmt = w[1]
+            elif w[0] == "element":
+                elements.append((w[1], int(w[2]), []))
+            elif w[0] == "property":
+                elements[-1][2].append((w[2], w[3]) if w[1] == "list" else w[1])
+    raise ValueError("no end_header")
+
+
+def _ply_face_tokens(tokens: list[str], props) -> int:
+    """Tokens that the face properties ``props`` consume from the start of ``tokens``."""
+    j = 0
+    for p in props:
+        j += 1 + int(tokens[j]) if isinstance(p, tuple) else 1
+    return j
+
+
+def _check_ply_body(path: Path) -> None:
+    """Refuse a PLY file whose body is not exactly what its header declares.
+
+    meshio stops reading after the declared elements: extra face lines or trailing bytes were
+    ignored, an ASCII face ``4 0 1 2`` (four declared, three given) came back as a triangle,
+    a list count changed in a binary file shifted the faces after it, and a header listing
+    the faces before the vertices had its blocks swapped. Here: ``vertex`` then ``face``
+    elements only; ASCII: the vertex rows (blank and ``#`` lines skipped, as numpy reads
+    them), then one line per face whose tokens the face properties consume exactly, then
+    only blank lines; binary: the walk over the list counts ends exactly at the end of the
+    file."""
+    try:
+        fmt, elements, offset = _ply_layout(path)
+    except (ValueError, IndexError, UnicodeDecodeError):
+        raise MeshReadError(f"{path}: could not read as a mesh (malformed PLY header)") from None
+    names = [e[0] for e in elements]
+    if names != ["vertex", "face"]:
+        raise MeshReadError(f"{path}: could not read as a mesh (PLY elements {names}; "
+                            "expected 'vertex' then 'face')")
+    (_, nv, vprops), (_, nf, fprops) = elements
+    with open(path, "rb") as fh:
+        fh.seek(offset)
+        body = fh.read()
+    bad = f"{path}: could not read as a mesh (the PLY body does not match its header: "
+    if fmt == "ascii":
+        lines = body.decode(errors="replace").split("\n")
+        i, need = 0, nv
+        while need and i < len(lines):
+            need -= bool(lines[i].split("#", 1)[0].strip())
+            i += 1
+        faces = lines[i:i + nf]
+        try:
+            used = [_ply_face_tokens(t, fprops) == len(t) for t in map(str.split, faces)]
+        except (ValueError, IndexError):
+            used = [False]
+        if need or len(faces) < nf or not all(used):
+            k = used.index(False) if False in used else len(faces)
+            raise MeshReadError(bad + f"face {k} of {nf} is missing or has the wrong number "
+                                "of values)")
+        if any(ln.strip() for ln in lines[i + nf:]):
+            raise MeshReadError(bad + f"data after the {nf} declared faces)")
+        return
+    order = "big" if fmt == "binary_big_endian" else "little"
+    at = nv * sum(_PLY_SIZE[t] for t in vprops)
+    sizes = [(_PLY_SIZE[p[0]], _PLY_SIZE[p[1]]) if isinstance(p, tuple) else (_PLY_SIZE[p], 0)
+             for p in fprops]
+    if len(sizes) == 1 and sizes[0][1] and nf and len(body) >= at + sizes[0][0]:
+        cs, isz = sizes[0]                      # one list: all faces of the first's size?
+        k0 = int.from_bytes(body[at:at + cs], order)
+        stride = cs + k0 * isz
+        if at + nf * stride == len(body):
+            counts = np.ndarray((nf,), dtype=np.dtype(f"{'>' if order == 'big' else '<'}"
+                                                      f"u{cs}"),
+                                buffer=body, offset=at, strides=(stride,))
+            if (counts == k0).all():
+                return
+    for _ in range(nf):
+        for cs, isz in sizes:
+            at += cs + (int.from_bytes(body[at:at + cs], order) * isz if isz else 0)
+        if at > len(body):
+            break
+    if at != len(body):
+        raise MeshReadError(bad + f"{len(body)} bytes after the header, the header and list "
+                            f"counts describe {at})")
 
 
 def _ply_header_end(path: Path) -> None:
@@ -315,8 +489,7 @@ def _sniff_triangle_file(path: Path, ext: str) -> None:
             raise MeshReadError(f"{path}: could not read as a mesh (the header declares more "
                                 f"elements than {size} bytes can hold)")
     elif ext == ".stl":
-        binary_ok = size >= 84 and 84 + 50 * int.from_bytes(head[80:84], "little") == size
-        if not binary_ok and not head.lstrip().startswith(b"solid"):
+        if not _stl_is_binary(path) and not head.lstrip().lower().startswith(b"solid"):
             raise MeshReadError(f"{path}: could not read as a mesh (neither ASCII STL, which "
                                 "starts with 'solid', nor binary STL of consistent size)")
 
@@ -361,6 +534,8 @@ def read_mesh(path) -> tuple[np.ndarray, np.ndarray, dict]:
                     V, S = _read_obj(path)
                 elif ext == ".off":
                     V, S = _read_off(path)
+                elif ext == ".stl" and not _stl_is_binary(path):
+                    V, S = _read_stl_ascii(path)
                 else:
                     m = _meshio_read(path, ext)
                     V = np.asarray(m.points, dtype=np.float64)
@@ -368,6 +543,8 @@ def read_mesh(path) -> tuple[np.ndarray, np.ndarray, dict]:
                         raise MeshReadError(f"{path}: could not read as a mesh (vertices need "
                                             f"x, y and z; got coordinates of shape {V.shape})")
                     S = _triangulate(path, [(c.type, np.asarray(c.data)) for c in m.cells])
+                    if ext == ".ply":
+                        _check_ply_body(path)
                 if ext == ".stl" and len(S):
                     V, S = _weld(V, S)
             elif ext in MESHIO_FORMATS:

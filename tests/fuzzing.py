@@ -321,6 +321,44 @@ def _splice(rng, data, fmt):
     return data[:i] + other[j:]
 
 
+def equivalent(data: bytes, fmt: str, rng: np.random.Generator) -> tuple[bytes, list[str]]:
+    """A rewrite of a seed file that describes the same mesh: CRLF line ends, runs of blanks
+    and tabs between tokens, comment and blank lines, header comments, a binary STL header
+    that starts with "solid". The reader must return the seed exactly (never lies: the same
+    answer for the same mesh, whichever parser path the file takes)."""
+    names = []
+    text = fmt in ("obj", "off", "ply-ascii", "stl-ascii")
+    head, sep, body = data.partition(b"end_header\n") if fmt.startswith("ply") else \
+        (b"", b"", data)
+    if fmt.startswith("ply") and rng.random() < 0.7:
+        lines = head.split(b"\n")
+        lines.insert(int(rng.integers(2, len(lines))), b"comment equivalent " +
+                     bytes(rng.choice(list(b"abc 123#"), 8)))
+        head, names = b"\n".join(lines), names + ["header comment"]
+    if fmt == "stl-binary" and rng.random() < 0.7:
+        body = b"solid, but binary".ljust(80) + body[80:]
+        names.append("solid header")
+    if text and fmt != "stl-ascii" and fmt != "ply-ascii" and rng.random() < 0.6:
+        lines = body.split(b"\n")
+        for _ in range(int(rng.integers(1, 5))):
+            i = int(rng.integers(len(lines) + 1))
+            lines.insert(i, rng.choice([b"# a comment", b"", b"   ", b"#"]))
+        k = int(rng.integers(len(lines)))
+        if lines[k].strip() and not lines[k].startswith(b"#"):
+            lines[k] += b" # trailing comment"
+        body, names = b"\n".join(lines), names + ["comments"]
+    if text and rng.random() < 0.6:
+        body = re.sub(rb"(?<=\S) (?=\S)", lambda m: rng.choice([b" ", b"  ", b"\t", b" \t "]),
+                      body)
+        names.append("blanks")
+    if text and rng.random() < 0.4:
+        body, names = body + b"\n\n  \n", names + ["trailing blank lines"]
+    out = head + sep + body
+    if text and rng.random() < 0.4:
+        out, names = out.replace(b"\n", b"\r\n"), names + ["crlf"]
+    return out, names or ["none"]
+
+
 MUTATORS = (_flip, _overwrite, _insert, _delete, _truncate, _lines, _number, _header_count,
             _binary_field, _splice)
 _TEXT_WEIGHTS = np.array([2, 1, 2, 2, 1, 3, 5, 3, 0, 1], dtype=float)
@@ -498,15 +536,22 @@ CLI_COMMANDS = (  # (weight, argv); IN and OUT stand for the mesh and the output
 
 
 def make_cases(n_per_format: int, n_cli: int, seed: int = 0,
-               formats=READER_FORMATS) -> list[Case]:
-    """``n_per_format`` mutated files per reader format (plus the unmutated seeds), and
-    ``n_cli`` mutated files of random formats through random sub-commands."""
+               formats=READER_FORMATS, n_equivalent: int | None = None) -> list[Case]:
+    """``n_per_format`` mutated files per reader format (plus the unmutated seeds and
+    ``n_equivalent`` rewrites of them that :func:`equivalent` keeps the same mesh, default
+    5 %), and ``n_cli`` mutated files of random formats through random sub-commands."""
     rng = np.random.default_rng(seed)
     cases = []
+    n_eq = n_per_format // 20 if n_equivalent is None else n_equivalent
     for fmt in formats:
         seeds = seed_files(fmt)
         cases += [Case("read", fmt, data, f"{fmt}/{s.name}/seed", expect=s)
                   for s, data in seeds if n_per_format]
+        for i in range(n_eq):
+            s, data = seeds[i % len(seeds)]
+            same, names = equivalent(data, fmt, rng)
+            cases.append(Case("read", fmt, same, f"{fmt}/{s.name}/equivalent {i}:"
+                              f"{'+'.join(names)}", expect=s))
         for i in range(n_per_format):
             s, data = seeds[i % len(seeds)]
             mutated, names = mutate(data, fmt, rng)
@@ -731,7 +776,7 @@ def _judge_cli(case: Case, res: dict, stdout: bytes, stderr: bytes,
     if "error" in facts:
         return "wrong", f"exit {rc}, but the input does not read: {facts['error']}"
     ind = facts.get("topology", {})
-    if not ind.get("valid", True):
+    if not ind.get("valid", True) and cmd != "repair":      # repair removes those
         return "wrong", f"exit {rc} on degenerate or duplicate faces"
     bad = []
     if report is not None and cmd == "topology":
@@ -752,6 +797,8 @@ def _judge_cli(case: Case, res: dict, stdout: bytes, stderr: bytes,
             return "wrong", "exit 0 but no output file was written"
         if "error" in outf:
             return "wrong", f"repair wrote a file that does not read: {outf['error']}"
+        if not outf.get("topology", {}).get("valid", False):
+            return "wrong", "repair wrote degenerate or duplicate faces"
         if report is not None:
             bad = _compare(report, outf, [("betti_after", "betti")])
             if report.get("faces_out") != outf.get("faces_read"):

@@ -6,7 +6,10 @@ case, not a dead test runner; a hang is killed by the per-case timeout. 500 byte
 files per format (OBJ, OFF, ASCII and binary PLY, ASCII and binary STL) go through
 :func:`meshing.io.read_mesh` and 240 through ``hodge topology|decompose|repair``, with the
 answers of exit 0 checked against an independent GF(2) rank computation (see the module
-docstring of ``fuzzing``). ``benchmarks/fuzz.py`` runs the same machinery longer.
+docstring of ``fuzzing``); 25 rewrites per format of the seed files that describe the same mesh
+(comments, blanks, CRLF, header comments) must read back as exactly the seed.
+``benchmarks/fuzz.py`` runs the same machinery longer. Below the fuzz runs: regression tests of
+the reader bugs they found (a hang, printed warnings, files read as another mesh).
 """
 
 import os
@@ -145,6 +148,123 @@ def test_ply_without_end_header_is_refused_not_a_hang():
     assert all("end_header" in o.detail for o in out)
 
 
+def _read(tmp_path, name, data):
+    from meshing.io import read_mesh
+
+    path = tmp_path / name
+    path.write_bytes(data)
+    return read_mesh(path)
+
+
+def _stl_tetra_lines():
+    return seed_files("stl-ascii")[0][1].decode().split("\n")
+
+
+@pytest.mark.parametrize("edit, match", [
+    # a normal line and a vertex line swapped: meshio read the normal as a vertex
+    (lambda ln: ln.__setitem__(slice(1, 4), [ln[3], ln[2], ln[1]]), "facet 0"),
+    (lambda ln: ln.__setitem__(3, "vertex 5 1 0 0"), "not whole facets"),   # took "1 0 0"
+    (lambda ln: ln.__setitem__(3, "vurtex 1 0 0"), "facet 0"),
+    (lambda ln: ln.__delitem__(1), "not whole facets"),                       # no normal
+    (lambda ln: ln.__delitem__(slice(-2, None)), "nothing outside"),          # no endsolid
+    (lambda ln: ln.insert(8, "junk"), "not whole facets"),
+])
+def test_ascii_stl_is_read_strictly(tmp_path, edit, match):
+    """meshio's ASCII STL reader takes the last three numbers of every line: a swapped,
+    missing or extra line gave another mesh, silently."""
+    from meshing.io import MeshReadError
+
+    lines = _stl_tetra_lines()
+    edit(lines)
+    with pytest.raises(MeshReadError, match=match):
+        _read(tmp_path, "t.stl", "\n".join(lines).encode())
+
+
+def test_ascii_stl_variants_that_are_valid(tmp_path):
+    lines = _stl_tetra_lines()
+    text = "\n".join(lines)
+    two = text + "\n" + text.replace("tetrahedron", "second")        # two solids
+    upper = text.upper().replace("\n", "\r\n")                     # CRLF, upper case
+    flat = "\n".join([lines[0], " ".join(lines[1:-2]), lines[-2]])  # facets on one line
+    for data in (two, upper, flat):
+        V, F, _ = _read(tmp_path, "t.stl", data.encode())
+        assert V.shape == (4, 3) and len(F) == 4 * (2 if data is two else 1)
+        # two solids of the same facets: every face twice
+        assert independent_topology(F)["duplicate"] == (data is two)
+
+
+def _ply_lines():
+    return seed_files("ply-ascii")[0][1].decode().split("\n")
+
+
+@pytest.mark.parametrize("edit, match", [
+    (lambda ln: ln.__setitem__(-5, "4 0 2 1"), "face 0 of 4"),       # 4 declared, 3 given
+    (lambda ln: ln.__setitem__(-5, "3 0 2 1 3"), "face 0 of 4"),     # an undeclared value
+    (lambda ln: ln.insert(-1, "3 0 1 2"), "after the 4 declared"),   # an extra face line
+])
+def test_ascii_ply_body_must_match_its_header(tmp_path, edit, match):
+    """meshio read "4 0 2 1" as the triangle (0, 2, 1) and ignored extra values and lines."""
+    from meshing.io import MeshReadError
+
+    lines = _ply_lines()
+    edit(lines)
+    with pytest.raises(MeshReadError, match=match):
+        _read(tmp_path, "t.ply", "\n".join(lines).encode())
+
+
+def test_binary_ply_body_must_match_its_header(tmp_path):
+    from meshing.io import MeshReadError
+
+    seed, data = seed_files("ply-binary")[1]                        # cube, quads, float32
+    V, F, _ = _read(tmp_path, "c.ply", data)
+    assert len(F) == 12 and independent_topology(F)["betti"] == [1, 0, 1]
+    with pytest.raises(MeshReadError, match="bytes after the header"):
+        _read(tmp_path, "c.ply", data + b"\x00")                    # trailing bytes
+    head = data.index(b"end_header\n") + 11 + 8 * 12               # first face: count 4
+    for count in (3, 5):        # a changed list count shifts every face after it
+        bad = data[:head] + bytes([count]) + data[head + 1:]
+        with pytest.raises(MeshReadError):
+            _read(tmp_path, "c.ply", bad)
+    # mixed triangles and quads (the walk, not the uniform fast path), big endian
+    seed = next(s for s in __import__("fuzzing").seed_meshes() if s.name == "cube")
+    mixed = __import__("fuzzing").Seed("mixed", seed.V, seed.polygons[:5] + (
+        (1, 5, 7), (1, 7, 3)), (1, 0, 1))
+    V, F, _ = _read(tmp_path, "m.ply", __import__("fuzzing")._ply_binary(mixed, 2))
+    assert len(F) == 12 and independent_topology(F)["betti"] == [1, 0, 1]
+
+
+def test_ply_faces_before_vertices_are_refused(tmp_path):
+    """meshio reads the first block of the body as the vertices whatever the header says."""
+    from meshing.io import MeshReadError
+
+    lines = _ply_lines()
+    i, j = lines.index("element vertex 4"), lines.index("element face 4")
+    lines[i:j + 2] = lines[j:j + 2] + lines[i:j]
+    with pytest.raises(MeshReadError, match="expected 'vertex' then 'face'"):
+        _read(tmp_path, "t.ply", "\n".join(lines).encode())
+
+
+def test_obj_index_zero_is_refused(tmp_path):
+    """Index 0 became "the vertex count so far", so before the last vertex line it silently
+    named a vertex defined later."""
+    from meshing.io import MeshReadError
+
+    data = b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\nv 0 0 1\nf 1 2 3\n"
+    with pytest.raises(MeshReadError, match="index 0"):
+        _read(tmp_path, "z.obj", data)
+
+
+@pytest.mark.parametrize("extra", [b"3 0 1 2\n", b"0.5 0.5 0.5\n"])
+def test_off_lines_beyond_the_counts_are_refused(tmp_path, extra):
+    """A face line beyond the declared count was dropped silently (both parsers)."""
+    from meshing.io import MeshReadError
+
+    data = seed_files("off")[0][1] + extra
+    for text in (data, b"# comment: the slow parser\n" + data):
+        with pytest.raises(MeshReadError, match="the file has 9 data lines"):
+            _read(tmp_path, "e.off", text)
+
+
 # ------------------------------------------------------------------ the fuzz runs
 
 
@@ -161,10 +281,12 @@ def reader_outcomes():
 @pytest.mark.parametrize("fmt", READER_FORMATS)
 def test_reader_fuzz(reader_outcomes, fmt):
     out = [o for o in reader_outcomes if o.case.fmt == fmt]
-    assert len(out) >= N_PER_FORMAT + 3
+    assert len(out) >= N_PER_FORMAT + 3 + N_PER_FORMAT // 20
     assert not any(o.outcome in FAILURES for o in out), _failures(out)
+    # the seeds, and rewrites of them that describe the same mesh, read back exactly
     seeds = [o for o in out if o.case.expect is not None]
-    assert [o.outcome for o in seeds] == ["ok"] * 3, _failures(seeds)
+    assert len(seeds) == 3 + N_PER_FORMAT // 20
+    assert all(o.outcome == "ok" for o in seeds), _failures(seeds)
     counts = tally(out)[fmt]
     # the mutations reach both sides: some files still read (and are checked), most fail
     assert counts["ok"] >= 0.03 * len(out) and counts["error"] >= 0.3 * len(out), counts
