@@ -181,17 +181,18 @@ class InnerProduct:
             out = part if out is None else out + part
         return out
 
-    def inner_columns(self, a: np.ndarray, b: np.ndarray):
-        """``a_j^T M b_j`` for each column ``j`` of two blocks ``(n, k)`` (a ``(k,)`` array;
-        a number for vectors), summed over row chunks without a block-sized temporary."""
+    def inner_rows(self, a: np.ndarray, b: np.ndarray):
+        """``a_i^T M b_i`` for each row ``i`` of two blocks of fields as rows ``(k, n)`` (a
+        ``(k,)`` array; a number for vectors), summed over column chunks without a
+        block-sized temporary."""
         if a.ndim == 1:
             return float(a @ self.apply(b))
         if self.diagonal is None:
-            return np.einsum("ij,ij->j", a, self.matrix @ b)
-        out = np.zeros(a.shape[1])
-        for lo in range(0, len(b), ROW_CHUNK):
+            return np.einsum("kn,kn->k", a, (self.matrix @ b.T).T)
+        out = np.zeros(a.shape[0])
+        for lo in range(0, a.shape[1], ROW_CHUNK):
             hi = lo + ROW_CHUNK
-            out += np.einsum("ij,ij->j", a[lo:hi], self.diagonal[lo:hi, None] * b[lo:hi])
+            out += np.einsum("kn,kn->k", a[:, lo:hi], b[:, lo:hi] * self.diagonal[lo:hi])
         return out
 
     def norm(self, a: np.ndarray) -> float:
@@ -796,32 +797,39 @@ class HodgeDecomposer:
         r"""The decompositions of the prepared fields ``xs`` (1-D, length ``n``), solved as
         the columns of one ``(n, k)`` block; one result per field, in order.
 
-        Per column ``x`` (vectorised over the block): range parts and potentials, harmonic
+        Per field ``x`` (vectorised over the block): range parts and potentials, harmonic
         coefficients :math:`c = H^T M x`, :math:`h` (projection :math:`H c`, or remainder
         :math:`x - \sum_A P_A x`), remainder :math:`x - \sum_A P_A x - H c`, pairwise
         orthogonality :math:`|\langle p_a, p_b\rangle_M| / |x|_M^2`, and for
-        ``harmonic_from = "remainder"`` the part of ``h`` off the certified space."""
+        ``harmonic_from = "remainder"`` the part of ``h`` off the certified space.
+
+        The solves take the fields as columns (``(n, k)``, what a sparse product and a
+        factor's block solve read); everything after them works on rows (``(k, n)``, one
+        transposing copy per part), so that each field's arrays are contiguous: a column
+        of an ``(n, k)`` block is copied out by reading the whole block."""
         core = self.core
         H = self._harmonic_matrix()                     # factors and basis, made once
         cert = self.certificate
         k = len(xs)
         n = core.inner.n
-        X = np.empty((n, k)) if k > 1 else xs[0].reshape(n, 1)
-        if k > 1:
-            for j, x in enumerate(xs):
-                X[:, j] = x
+        Xr = np.stack(xs) if k > 1 else xs[0].reshape(1, n)         # fields as rows
+        X = np.ascontiguousarray(Xr.T) if k > 1 else xs[0].reshape(n, 1)
         with self._timed("solve"):
-            parts, pots = core.project_ranges(X)
+            cols, pots_c = core.project_ranges(X)
         self.timings["solve"] /= k
         t = time.perf_counter()
         ip = core.inner
         d = H.shape[1]
         coeffs = ip.inner(H, X) if d else np.zeros((0, k))
-        h_proj = H @ coeffs if d else np.zeros_like(X)
+        del X
+        parts = {name: _as_rows(p) for name, p in cols.items()}
+        pots = {name: _as_rows(p) for name, p in pots_c.items()}
+        del cols, pots_c
+        h_proj = _as_rows(H @ coeffs) if d else np.zeros_like(Xr)
         explained = sum(parts.values())
-        h = X - explained if self.harmonic_from == "remainder" else h_proj
+        h = Xr - explained if self.harmonic_from == "remainder" else h_proj
         parts["harmonic"] = h
-        remainder = X - explained - h_proj
+        remainder = Xr - explained - h_proj
         del explained
         absorb = self.remainder_part if self.harmonic_from == "projection" else None
         if absorb is not None:
@@ -829,33 +837,39 @@ class HodgeDecomposer:
             # space) joins the part ``absorb``: the parts then sum to x, and the remainder's
             # size stays reported as kernel_remainder
             parts[absorb] = parts[absorb] + remainder
-        nx = np.sqrt(np.clip(ip.inner_columns(X, X), 0.0, None))
+        nx = np.sqrt(np.clip(ip.inner_rows(Xr, Xr), 0.0, None))
         den = np.where(nx > 0, nx, 1.0)
         names = list(parts)
-        ortho = {f"{a}.{b}": np.abs(ip.inner_columns(parts[a], parts[b])) / den ** 2
+        ortho = {f"{a}.{b}": np.abs(ip.inner_rows(parts[a], parts[b])) / den ** 2
                  for i, a in enumerate(names) for b in names[i + 1:]}
         off_norm = None
         if self.harmonic_from == "remainder":
             # the part of the remainder h off the certified space: h - H H^T M h
-            off = h - H @ ip.inner(H, h) if d else h
-            off_norm = np.sqrt(np.clip(ip.inner_columns(off, off), 0.0, None))
+            off = h - _as_rows(H @ ip.inner(H, h.T)) if d else h
+            off_norm = np.sqrt(np.clip(ip.inner_rows(off, off), 0.0, None))
             del off
         # |x - sum of the parts| / |x|, the sum including the harmonic projection H c (for
         # "remainder" variants: with h replaced by H c, so the sum is not exact by design)
-        recon = (np.linalg.norm(X - sum(parts.values()), axis=0) if absorb is not None else
-                 np.linalg.norm(remainder, axis=0)) / np.maximum(np.linalg.norm(X, axis=0), TINY)
-        kernel = np.sqrt(np.clip(ip.inner_columns(remainder, remainder), 0.0, None)) / den
+        recon = (np.linalg.norm(Xr - sum(parts.values()), axis=1) if absorb is not None else
+                 np.linalg.norm(remainder, axis=1)) / np.maximum(np.linalg.norm(Xr, axis=1),
+                                                                 TINY)
+        kernel = np.sqrt(np.clip(ip.inner_rows(remainder, remainder), 0.0, None)) / den
         solved = [r for r in core.ranges if not isinstance(r, PointwiseRange)]
         solvers = {r.name: {"backend": r.backend, "nbytes": r.nbytes} for r in solved}
         checks_time = time.perf_counter() - t
+
+        def row(a, j):
+            # one field: a view when the block is that field alone, else a contiguous copy
+            # (a result must not keep the other fields of its chunk alive)
+            return a[0] if k == 1 else a[j].copy()
+
         out = []
         for j in range(k):
             t = time.perf_counter()
             x = xs[j]
-            parts_j = {name: np.ascontiguousarray(p[:, j]) for name, p in parts.items()}
-            pots_j = {name: np.ascontiguousarray(p[:, j]) for name, p in pots.items()}
-            rem_j = (np.zeros(n) if absorb is not None else
-                     np.ascontiguousarray(remainder[:, j]))
+            parts_j = {name: row(p, j) for name, p in parts.items()}
+            pots_j = {name: row(p, j) for name, p in pots.items()}
+            rem_j = np.zeros(n) if absorb is not None else row(remainder, j)
             details = dict(infos[j])
             details["harmonic_coefficients"] = coeffs[:, j].tolist()
             if off_norm is not None:
@@ -878,3 +892,12 @@ class HodgeDecomposer:
                 details=details)
             out.append(self._make_result(parts_j, pots_j, rem_j, report, x))
         return out
+
+
+def _as_rows(block: np.ndarray) -> np.ndarray:
+    """An ``(n, k)`` block of columns as ``(k, n)`` C-contiguous rows (a view for ``k = 1``)."""
+    if block.ndim == 1:
+        return block.reshape(1, -1)
+    if block.shape[1] == 1 and block.flags.c_contiguous:
+        return block.reshape(1, -1)
+    return np.ascontiguousarray(block.T)
