@@ -57,6 +57,11 @@ _MESHIO_READ = {".vtu": ("vtu",), ".vtk": ("vtk",), ".msh": ("gmsh", "ansys"),
                 ".mesh": ("medit",), ".ply": ("ply",), ".stl": ("stl",)}
 _MESHIO_WRITE = {".vtu": "vtu", ".vtk": "vtk", ".msh": "gmsh", ".mesh": "medit"}
 _INT32_MAX = np.iinfo(np.int32).max
+#: Largest coordinate magnitude read: products of four coordinate differences (squared areas,
+#: squared lengths times each other) stay below float64's 1.8e308 up to (2e75)^4 = 1.6e301;
+#: a file with 1e200 in it is refused here rather than overflowing (with printed warnings and
+#: inf results) in the geometry later.
+MAX_COORDINATE = 1e75
 
 
 class MeshReadError(ValueError):
@@ -515,7 +520,8 @@ def read_mesh(path) -> tuple[np.ndarray, np.ndarray, dict]:
     ------
     MeshReadError
         Missing file, unsupported extension, unreadable content, no triangles or tets,
-        indices out of range, NaN/inf coordinates.
+        indices out of range, NaN/inf coordinates or coordinates above
+        :data:`MAX_COORDINATE` in magnitude.
     """
     path = Path(path)
     if not path.is_file():
@@ -578,6 +584,9 @@ def read_mesh(path) -> tuple[np.ndarray, np.ndarray, dict]:
                             f"(vertices {V.shape}, cells {S.shape})")
     if not np.isfinite(V).all():
         raise MeshReadError(f"{path}: vertex coordinates contain NaN or inf")
+    if len(V) and np.abs(V).max() > MAX_COORDINATE:
+        raise MeshReadError(f"{path}: a vertex coordinate of magnitude {np.abs(V).max():.3g} "
+                            f"(above {MAX_COORDINATE:.0e}: lengths and areas would overflow)")
     if S.min() < 0 or S.max() >= len(V):
         raise MeshReadError(f"{path}: cell indices out of range [0, {len(V)})")
     used = np.zeros(len(V), dtype=bool)
@@ -599,6 +608,24 @@ def _check_mesh(V, S, name: str = "S", widths=(3, 4)) -> tuple[np.ndarray, np.nd
         raise ValueError(f"{name} row {row} {Sc[row].tolist()} has an index >= {len(Vc)} "
                          f"(V has {len(Vc)} rows)")
     return Vc, Sc
+
+
+def _check_stl_vertices(path: Path, V: np.ndarray, F: np.ndarray) -> None:
+    """Refuse a mesh that an STL file cannot hold: STL stores three float32 points per facet
+    and the reader welds equal points, so two referenced vertices at the same float32
+    position (vertices split by :func:`meshing.repair.repair_mesh` at a bow-tie, or closer
+    than float32 resolves) would come back as one vertex, another mesh."""
+    used = np.unique(F)
+    P = V[used].astype(np.float32)
+    uniq, first, counts = np.unique(P, axis=0, return_index=True, return_counts=True)
+    if len(uniq) < len(used):
+        dup = int(np.flatnonzero(counts > 1)[0])
+        i = int(used[first[dup]])
+        j = int(used[np.flatnonzero((P == uniq[dup]).all(axis=1))[1]])
+        raise ValueError(f"{path}: STL identifies vertices by their float32 coordinates, and "
+                         f"vertices {i} and {j} have the same ones ({len(used) - len(uniq)} "
+                         "such pairs): the file would hold another mesh; write .ply, .obj or "
+                         ".off")
 
 
 def write_mesh(path, V, S, *, cell_data: dict | None = None, lines=None) -> None:
@@ -627,8 +654,9 @@ def write_mesh(path, V, S, *, cell_data: dict | None = None, lines=None) -> None
     ------
     ValueError
         Malformed ``V``/``S``/``cell_data`` (shape, dtype, NaN/inf), tets or cell data for a
-        triangle-only format, an unsupported extension, or cell data that the format cannot
-        hold.
+        triangle-only format, an unsupported extension, cell data that the format cannot
+        hold, or (``.stl``) two vertices at the same float32 position, which the format
+        cannot tell apart.
     """
     path = Path(path)
     Vc, Sc = _check_mesh(V, S)
@@ -648,6 +676,8 @@ def write_mesh(path, V, S, *, cell_data: dict | None = None, lines=None) -> None
         Vc, L = _check_mesh(Vc, lines, "lines", (2,))
         if ext not in (".vtu", ".vtk"):
             raise ValueError(f"line cells need .vtu or .vtk, got {ext!r}")
+    if ext == ".stl" and Sc.shape[1] == 3:
+        _check_stl_vertices(path, Vc, Sc)
     if ext in TRIANGLE_FORMATS and Sc.shape[1] == 3 and not data:
         import igl
 

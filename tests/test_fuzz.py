@@ -265,6 +265,58 @@ def test_off_lines_beyond_the_counts_are_refused(tmp_path, extra):
             _read(tmp_path, "e.off", text)
 
 
+def test_huge_coordinates_are_refused(tmp_path):
+    """1e200 is finite, but its squares are not: the CLI printed numpy's overflow warnings
+    and refused its own JSON (an infinite loop length) with a misleading message."""
+    from meshing.io import MAX_COORDINATE, MeshReadError
+
+    tet = seed_files("obj")[0][1]
+    V, F, _ = _read(tmp_path, "ok.obj", tet.replace(b"v 1.0 0.0 0.0", b"v 1e75 0.0 0.0"))
+    assert V.max() == MAX_COORDINATE
+    for big in (b"1e200", b"-1.5e76", b"1e308"):
+        with pytest.raises(MeshReadError, match="lengths and areas would overflow"):
+            _read(tmp_path, "big.obj", tet.replace(b"v 1.0 0.0 0.0", b"v " + big + b" 0 0"))
+
+
+def _pinched_torus():
+    """The 6 x 4 torus with vertex 14 glued to vertex 0: a vertex whose two fans are joined
+    through the surface, which repair splits into two vertices at one point."""
+    from dec import primitives as P
+
+    V, F = P.torus(n_major=6, n_minor=4)
+    return V, np.where(F == 14, 0, F)
+
+
+def test_stl_cannot_hold_split_vertices(tmp_path, capsys):
+    """``hodge repair`` splits a pinched vertex into two at the same point; STL, which names
+    vertices by their float32 coordinates, welded them back: the file written held the
+    unrepaired mesh while the report gave the Betti numbers of the repaired one."""
+    from dec import primitives as P
+    from hodge.cli import main
+    from meshing.io import write_mesh
+
+    V0, F0 = P.torus(n_major=6, n_minor=4)                 # vertex 14 moved onto vertex 0
+    with pytest.raises(ValueError, match="vertices 0 and 24 have the same"):
+        write_mesh(tmp_path / "d.stl", np.vstack([V0, V0[:1]]), np.where(F0 == 14, 24, F0))
+    V, F = _pinched_torus()
+    src = tmp_path / "pinched.obj"
+    write_mesh(src, V, F)
+    assert main(["repair", str(src), str(tmp_path / "out.stl")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "STL identifies vertices" in err
+    assert not (tmp_path / "out.stl").exists()
+    assert main(["repair", str(src), str(tmp_path / "out.ply"), "--json"]) == 0
+    import json
+
+    report = json.loads(capsys.readouterr().out)
+    from meshing.io import read_mesh
+
+    V2, F2, _ = read_mesh(tmp_path / "out.ply")
+    assert report["vertices_split"] == 1
+    assert report["betti_after"] == independent_topology(F2)["betti"] == [1, 2, 1]
+    write_mesh(tmp_path / "plain.stl", V, F)     # vertex 14 unreferenced: STL is fine
+
+
 # ------------------------------------------------------------------ the fuzz runs
 
 
