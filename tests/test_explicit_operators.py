@@ -108,3 +108,31 @@ def test_local_potential_field_is_curl_free_and_integrates_omega():
     u = ops.local_potential_field(sc, V, F, omega)
     np.testing.assert_allclose(u.reshape(-1), G @ f, atol=1e-12 * np.abs(G @ f).max())
     assert abs(C @ u.reshape(-1)).max() < 1e-12 * np.abs(u).max()
+
+
+@pytest.mark.parametrize("weights", ["area", "random"])
+def test_assemble_equals_the_products_of_its_definitions(weights):
+    """hodge.operators.assemble builds JG_E, D, L_V, L_E without the diagonal products; they
+    must be the products M^-1 C^T, G^T M, G^T M G, C M^-1 C^T (any positive face weights),
+    and the curl the COO construction C[e, 3t + c] = B[e, t] (p_b - p_a)_c."""
+    V, F = P.genus_surface(2)
+    sc = SimplicialComplex(F, points=V)
+    w = ops.face_areas(V, F)
+    if weights == "random":
+        w = w * np.random.default_rng(3).uniform(0.5, 2.0, len(w))
+    M = sp.diags(np.repeat(w, 3))
+    o = ops.assemble(sc, V, F, w)
+    G = ops.gradient(V, F, len(V))
+    B = sp.coo_matrix(sc.boundary(2, oriented=True))
+    E = sc.simplices(1)
+    ev = V[E[:, 1]] - V[E[:, 0]]
+    C = sp.csr_matrix(((B.data[:, None] * ev[B.row]).ravel(),
+                       (np.repeat(B.row, 3), (3 * B.col[:, None] + np.arange(3)).ravel())),
+                      shape=(len(E), 3 * len(F)))
+    assert rel(o["G_V"], G) == 0 and rel(o["C"], C) == 0
+    assert rel(o["JG_E"], sp.diags(1.0 / np.repeat(w, 3)) @ C.T) < 1e-15
+    assert rel(o["D"], G.T @ M) < 1e-15
+    assert rel(o["L_V"], G.T @ M @ G) < 1e-14
+    assert rel(o["L_E"], C @ sp.diags(1.0 / np.repeat(w, 3)) @ C.T) < 1e-14
+    for A in o.values():
+        assert sp.isspmatrix_csr(A)
