@@ -413,26 +413,35 @@ class ImplicitDecomposer(HodgeDecomposer):
         k = len(self.T)
         m = self.samples or 2 * self.genus + EXTRA_SAMPLES
         rng = np.random.default_rng(self.seed)
-        w = np.sqrt(self.M)
+        Mw = self.M
         X = np.zeros((3 * k, 0))
+        gram = np.zeros((0, 0))                           # X^T M X, grown block by block
         input_norm = 0.0
         while True:
             # keep the samples already projected; add new ones up to m columns
             Z = rng.standard_normal((3 * k, m - X.shape[1]))
-            input_norm = max(input_norm, float(np.linalg.norm(w[:, None] * Z, axis=0).max()))
+            input_norm = max(input_norm, float(np.sqrt((Mw[:, None] * Z * Z).sum(0)).max()))
             P = self.project_harmonic_space(Z)
+            del Z
             # P_H x is tangent to the level sets exactly; remove the normal round-off, which
             # the surface weights amplify where a tet holds little level-set area
-            X = np.hstack([X, P - self._normal(P)])
-            # thin QR, then the SVD of the small R (a direct SVD of the tall matrix is ~30x
-            # slower under threaded OpenBLAS)
-            Qr, R = np.linalg.qr(w[:, None] * X)
-            Ur, s, _ = np.linalg.svd(R)
-            U = Qr @ Ur
+            P -= self._normal(P)
+            MP = Mw[:, None] * P
+            cross = X.T @ MP
+            gram = np.block([[gram, cross], [cross.T, P.T @ MP]])
+            del MP
+            X = np.hstack([X, P])
+            del P
+            # singular values of M^(1/2) X from its small Gram matrix (GEMMs instead of a
+            # QR of the tall matrix: 7.8 s -> < 1 s on the wireframe's 9.7e4 x 72 samples);
+            # the genuine directions keep about sqrt(d / 2k) of a random input (>= 1e-4
+            # here), the projection error is ~1e-13: squares 1e-8 and 1e-26 against the
+            # Gram matrix's round-off ~1e-20, so squaring loses nothing that decides d
+            ev, V_ = np.linalg.eigh(0.5 * (gram + gram.T))
+            ev, V_ = ev[::-1], V_[:, ::-1]
+            s = np.sqrt(np.clip(ev, 0.0, None))
             # rank relative to the size of the inputs, not of the outputs: when ker H2 = {0}
-            # (genus 0) the projected samples are pure round-off and must count as zero. A
-            # genuine direction keeps about sqrt(d / 2k) of a random input (>= 1e-4 here),
-            # the projection error is ~1e-13
+            # (genus 0) the projected samples are pure round-off and must count as zero
             tol = SAMPLE_RANK_TOL * input_norm
             d = int((s > tol).sum())
             if d < m or m >= self.max_samples:
@@ -442,7 +451,11 @@ class ImplicitDecomposer(HodgeDecomposer):
             raise TopologyError(
                 f"ker H2 has dimension >= {m}: too large to span by sampling; use a thinner "
                 "band (the crossing tets, tet_band's default) ")
-        Q = U[:, :d] / w[:, None]                         # M-orthonormal basis
+        Q = X @ (V_[:, :d] / s[:d]) if d else np.zeros((3 * k, 0))
+        del X
+        if d:                                  # a second M-orthonormalisation (Cholesky)
+            R = np.linalg.cholesky(Q.T @ (Mw[:, None] * Q))
+            Q = sla.solve_triangular(R, Q.T, lower=True).T
         LQ = self.L_H @ Q
         QLQ = Q.T @ LQ
         evals, evecs = np.linalg.eigh(QLQ)
