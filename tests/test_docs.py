@@ -16,11 +16,11 @@ DOCS = ROOT / "docs"
 API_MODULES = [
     "dec", "dec.complex", "dec.cochain", "dec.metric", "dec.laplacian", "dec.cohomology",
     "dec.solvers", "dec.primitives", "dec.geometry", "dec.projection", "dec.boundary",
-    "dec.decomposition", "dec.hodgerank",
+    "dec.decomposition", "dec.hodgerank", "dec.files",
     "hodge", "hodge.core", "hodge.explicit", "hodge.operators", "hodge.primal", "hodge.implicit",
-    "hodge.implicit_operators", "hodge.completion",
+    "hodge.implicit_operators", "hodge.completion", "hodge.implicit_inputs",
     "meshing", "meshing.shapes", "meshing.band", "meshing.marching", "meshing.io",
-    "meshing.repair",
+    "meshing.repair", "meshing.memory",
 ]
 
 
