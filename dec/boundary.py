@@ -29,7 +29,7 @@ from dec.complex import SimplicialComplex
 from dec.errors import TopologyError
 
 __all__ = ["SurfaceBoundary", "boundary_loops", "cone_over_boundary", "relative_betti_1",
-           "relative_cohomology_basis", "surface_boundary"]
+           "relative_cohomology_basis", "surface_betti", "surface_boundary"]
 
 #: A relative cocycle must vanish on the boundary edges to this (relative to its largest value).
 RELATIVE_TOL = 1e-9
@@ -143,9 +143,19 @@ def cone_over_boundary(sc: SimplicialComplex) -> tuple[SimplicialComplex, int]:
 
 def relative_betti_1(sc: SimplicialComplex, field: int = 2) -> int:
     """:math:`b_1(M, \\partial M)` over Z/``field`` as gudhi's :math:`b_1` of
-    :math:`M \\cup C\\partial M` (:func:`cone_over_boundary`), with the triangles of the cone
-    given to gudhi directly (no :class:`~dec.complex.SimplicialComplex` of the cone is built:
-    half the cost at 1e6 triangles). For a closed surface, :math:`b_1(M)`."""
+    :math:`M \\cup C\\partial M` (:func:`cone_over_boundary`); see :func:`surface_betti`."""
+    return surface_betti(sc, field)[1]
+
+
+def surface_betti(sc: SimplicialComplex, field: int = 2) -> tuple[list[int], int]:
+    """``(betti, relative_b1)``: the Betti numbers ``[b0, b1, b2]`` of the surface ``sc`` and
+    :math:`b_1(M \\cup C\\partial M) = b_1(M, \\partial M)` (``b1`` itself when closed),
+    over Z/``field``, from **one** gudhi persistence run: the triangles of ``sc`` enter at
+    filtration 0 and those of the cone (one apex joined to every boundary edge, given to
+    gudhi directly, no :class:`~dec.complex.SimplicialComplex` of the cone is built) at 1, so
+    the persistent Betti numbers at 0 are the homology of :math:`M` and the essential classes
+    that of the coned complex. At 1e6 triangles this replaces two runs and the complex of the
+    cone (3.5 s of the 5.8 s topology stage)."""
     import gudhi
 
     F = sc.simplices(2)
@@ -156,11 +166,13 @@ def relative_betti_1(sc: SimplicialComplex, field: int = 2) -> int:
     st.insert_batch(np.ascontiguousarray(F.T), np.zeros(len(F)))
     if len(bE):
         cone = np.column_stack([bE, np.full(len(bE), apex, dtype=bE.dtype)])
-        st.insert_batch(np.ascontiguousarray(cone.T), np.zeros(len(cone)))
+        st.insert_batch(np.ascontiguousarray(cone.T), np.ones(len(cone)))
     st.compute_persistence(homology_coeff_field=field, min_persistence=-1.0,
                            persistence_dim_max=True)
-    b = st.betti_numbers()
-    return int(b[1]) if len(b) > 1 else 0
+    surf = list(st.persistent_betti_numbers(0.0, 0.0)) if len(bE) else list(st.betti_numbers())
+    surf = [int(x) for x in surf[:3]] + [0] * (3 - len(surf[:3]))
+    ess = list(st.betti_numbers())
+    return surf, int(ess[1]) if len(ess) > 1 else 0
 
 
 def relative_cohomology_basis(sc: SimplicialComplex) -> tuple[np.ndarray, SimplicialComplex]:

@@ -389,20 +389,24 @@ class Decomposer(HodgeDecomposer):
 
         ``b1`` is gudhi's :math:`b_1(M)` (the dimension of the tangential harmonic space) and
         ``relative_b1`` the :math:`b_1` of :math:`M` with a cone over its boundary, i.e.
-        :math:`b_1(M, \\partial M)` (the normal one), computed independently by gudhi; both
-        must equal :math:`\\sum_c 2 g_c + b_c - 1` (:math:`2 g_c` for a closed component),
-        with :math:`g_c` from the Euler characteristic. On an orientable surface homology has
-        no torsion, so one field suffices.
+        :math:`b_1(M, \\partial M)` (the normal one), both computed by gudhi in one
+        persistence run (:func:`dec.boundary.surface_betti`: the surface at filtration 0, the
+        cone at 1; the homology at 0 is that of :math:`M`, the essential classes that of the
+        coned complex), not taken from Lefschetz duality; both must equal
+        :math:`\\sum_c 2 g_c + b_c - 1` (:math:`2 g_c` for a closed component), with
+        :math:`g_c` from the Euler characteristic. On an orientable surface homology has no
+        torsion, so one field suffices.
         """
         with self._timed("topology"):
-            b2 = self.complex.betti_numbers(2)
             sb = self.surface_boundary
             genera = sb.component_genera
             if sb.n_loops:
-                from dec.boundary import relative_betti_1
+                from dec.boundary import surface_betti
 
-                relative = relative_betti_1(self.complex, 2)
+                # one gudhi run: M at filtration 0, the cone over its boundary at 1
+                b2, relative = surface_betti(self.complex, 2)
             else:
+                b2 = self.complex.betti_numbers(2)
                 relative = int(b2[1])
             expected_sum = int(sb.component_b1.sum())
             out = {"betti": b2, "genus": int(genera.sum()),

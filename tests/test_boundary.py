@@ -295,15 +295,24 @@ def test_tree_cotree_boundary_spans_the_same_cohomology_as_the_general_method(na
                               method="tree-cotree-boundary")
 
 
+def _two_components():
+    V1, F1 = P.holed_torus(2)
+    V2, F2 = P.torus(n_major=12, n_minor=6)
+    return np.vstack([V1, V2 + 5.0]), np.vstack([F1, F2 + len(V1)])
+
+
 @pytest.mark.parametrize("build", [P.annulus, lambda: P.holed_torus(3), P.disk,
-                                   lambda: P.torus(n_major=12, n_minor=6)])
+                                   lambda: P.torus(n_major=12, n_minor=6), _two_components])
 def test_relative_betti_1_is_the_b1_of_the_cone(build):
     from dec.boundary import relative_betti_1
 
     V, F = build()
     sc = SimplicialComplex(F, points=V)
+    from dec.boundary import surface_betti
+
     assert relative_betti_1(sc) == cone_over_boundary(sc)[0].betti_numbers(2)[1]
     assert relative_betti_1(sc) == sc.betti_numbers(2)[1]          # Lefschetz duality
+    assert surface_betti(sc)[0] == sc.betti_numbers(2)             # one run: M at level 0
 
 
 @pytest.mark.parametrize("boundary", ["tangential", "normal"])
