@@ -606,11 +606,11 @@ def _filtered_skeleton(sc: SimplicialComplex, forest: _Forest):
     import gudhi
 
     st = gudhi.SimplexTree()
-    st.insert_batch(np.ascontiguousarray(sc.simplices(0).T), np.zeros(sc.n_simplices(0)))
-    st.insert_batch(np.ascontiguousarray(sc.simplices(1).T),
+    st.insert_batch(np.ascontiguousarray(sc.vertex_rows(0).T), np.zeros(sc.n_simplices(0)))
+    st.insert_batch(np.ascontiguousarray(sc.vertex_rows(1).T),
                     np.where(forest.in_tree, 1.0, 2.0))
     if sc.dim >= 2:
-        st.insert_batch(np.ascontiguousarray(sc.simplices(2).T),
+        st.insert_batch(np.ascontiguousarray(sc.vertex_rows(2).T),
                         np.full(sc.n_simplices(2), 3.0))
     return st
 
@@ -712,11 +712,12 @@ def _edge_pairs(sc: SimplicialComplex, st):
     edge = lb == 2
     ess = np.nonzero(edge & (ld == 0))[0]
     fin = np.nonzero(edge & (ld == 3))[0]
-    ess_rows = sc.index(1, fb[ob[ess, None] + np.arange(2)])
-    killed = sc.index(1, fb[ob[fin, None] + np.arange(2)])
+    # gudhi's tree holds vertex rows (labels of any size are compacted first)
+    ess_rows = sc.index(1, fb[ob[ess, None] + np.arange(2)], compact=True)
+    killed = sc.index(1, fb[ob[fin, None] + np.arange(2)], compact=True)
     if sc.dim < 2:                         # a graph: nothing is killed
         return ess_rows, killed, np.zeros(0, dtype=np.int64)
-    killers = sc.index(2, fd[od[fin, None] + np.arange(3)])
+    killers = sc.index(2, fd[od[fin, None] + np.arange(3)], compact=True)
     return ess_rows, killed, killers
 
 

@@ -304,3 +304,24 @@ def test_networkx_round_trip_with_large_labels():
         G3.nodes[v]["position"] = (float(i), 0.0)
     sc3 = SimplicialComplex.from_networkx(G3)
     assert sc3.node_labels == list(G3) and sc3.points.shape == (3, 2)
+
+
+def test_general_cohomology_basis_with_labels_beyond_int32():
+    """``cohomology_basis(method="general")`` fed gudhi the labels (2**32 - 1 segfaulted);
+    it now builds its filtration on vertex rows. Run in a child: a crash fails the test."""
+    import subprocess
+    import sys
+
+    code = (
+        "import numpy as np\n"
+        "from dec import SimplicialComplex, primitives as P\n"
+        "from dec.cohomology import cohomology_basis\n"
+        "V, F = P.torus(n_major=10, n_minor=6)\n"
+        "a = cohomology_basis(SimplicialComplex(F), method='general')\n"
+        "for off in (2**31 + 5, 2**32 - 1 - int(F.max()), 2**60):\n"
+        "    b = cohomology_basis(SimplicialComplex(F + off), method='general')\n"
+        "    assert b.shape == a.shape == (180, 2) and np.array_equal(a, b), off\n"
+        "print('ok')\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0 and r.stdout.strip() == "ok", (r.returncode, r.stderr[-2000:])
