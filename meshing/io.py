@@ -269,6 +269,7 @@ def _read_off(path: Path) -> tuple[np.ndarray, np.ndarray]:
 _STL_FACET = ("facet", "normal", None, None, None, "outer", "loop",
               "vertex", None, None, None, "vertex", None, None, None, "vertex", None, None, None,
               "endloop", "endfacet")
+_PLY_ELEMENT = re.compile(r"element (vertex|face) (\d+)")
 _STL_SOLID = re.compile(r"^[ \t]*(end)?solid(?:[ \t][^\n]*)?$", re.MULTILINE)
 
 
@@ -478,18 +479,12 @@ def _sniff_triangle_file(path: Path, ext: str) -> None:
         ascii_ = any(line.split()[:2] == [b"format", b"ascii"] for line in lines if line.split())
         need = 0
         for line in lines:
-            w = line.split()
-            if len(w) == 3 and w[0] == b"element":
-                try:
-                    count = int(w[2])
-                except ValueError:
-                    return
-                if count < 0:
-                    need = size + 1
-                elif w[1] == b"vertex":
-                    need += count * (6 if ascii_ else 3)
-                elif w[1] == b"face":
-                    need += count * (8 if ascii_ else 4)
+            # the counts as meshio reads them: a prefix match on the stripped line, so that
+            # "element face 1000000000000t ..." counts 1e12 faces (meshio looped over them)
+            m = _PLY_ELEMENT.match(line.decode(errors="replace").strip())
+            if m:
+                need += int(m.group(2)) * ((6 if ascii_ else 3) if m.group(1) == "vertex"
+                                           else (8 if ascii_ else 4))
         if need > size:
             raise MeshReadError(f"{path}: could not read as a mesh (the header declares more "
                                 f"elements than {size} bytes can hold)")

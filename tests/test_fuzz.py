@@ -148,6 +148,18 @@ def test_ply_without_end_header_is_refused_not_a_hang():
     assert all("end_header" in o.detail for o in out)
 
 
+def test_ply_counts_are_read_as_meshio_reads_them():
+    """meshio takes the count of ``element face 1000000000000t ...`` (a prefix match) and
+    looped over 1e12 faces; the size check skipped the line (not three tokens)."""
+    lines = _ply_lines()
+    i = lines.index("element face 4")
+    lines[i:i + 2] = ["element face 1000000000000t uchar int vertex_indices"]
+    out = run_cases([Case("read", "ply-ascii", "\n".join(lines).encode(), "prefix count",
+                          timeout=10.0)], jobs=1)
+    assert out[0].outcome == "error" and "more elements than" in out[0].detail, \
+        _failures(out)
+
+
 def _read(tmp_path, name, data):
     from meshing.io import read_mesh
 
