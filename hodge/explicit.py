@@ -507,7 +507,8 @@ class Decomposer(HodgeDecomposer):
                                       np.zeros((rng_V.A.shape[1], 0))), 0.0
         ip = self.inner_product
         G = rng_V.A
-        LW = (ops.local_potential_operator(self.complex, self.V, self.F) @ W).tocsr()
+        LW = (ops.local_potential_operator(self.complex, self.V, self.F,
+                                           g=self._p1_gradients()) @ W).tocsr()
         S = (rng_V.adjoint @ LW).tocsc()
         P = np.empty((S.shape[0], d))
         for lo in range(0, d, BASIS_BLOCK):
@@ -533,6 +534,15 @@ class Decomposer(HodgeDecomposer):
         probes /= np.linalg.norm(probes, axis=0)
         QP = Q @ probes
         return Q, float(np.abs(ip.inner(QP, QP) - probes.T @ probes).max())
+
+    def _p1_gradients(self) -> np.ndarray:
+        """The hat-function gradients ``(m, 3, 3)`` read back from ``G_V``'s CSR arrays (a
+        view: row ``3t + c`` holds the corners ``F[t]`` in order, as
+        :func:`hodge.operators.gradient` writes it), recomputed if that layout is gone."""
+        G, m = self._ops["G_V"], len(self.F)
+        if G.nnz == 9 * m and np.array_equal(G.indices.reshape(m, 3, 3)[:, 0], self.F):
+            return G.data.reshape(m, 3, 3).transpose(0, 2, 1)
+        return ops.barycentric_gradients(self.V, self.F)
 
     @property
     def _harmonic(self) -> np.ndarray:

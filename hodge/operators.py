@@ -154,13 +154,15 @@ def rotated_edge_gradient(sc: SimplicialComplex, V: np.ndarray, F: np.ndarray) -
     return R
 
 
-def local_potential_operator(sc: SimplicialComplex, V: np.ndarray,
-                             F: np.ndarray) -> sp.csr_matrix:
+def local_potential_operator(sc: SimplicialComplex, V: np.ndarray, F: np.ndarray,
+                             g: np.ndarray | None = None) -> sp.csr_matrix:
     r"""The linear map ``L`` (``3|F| x |E|``) of :func:`local_potential_field`:
     :math:`(L\omega)_t = s_{ab}\,\omega(ab)\nabla B_b + s_{ac}\,\omega(ac)\nabla B_c`
     (:math:`s = \pm 1` the orientation of the sorted edge relative to the face's), two
-    entries per row; ``L @ W`` turns a block of cochains into a block of fields at once."""
-    g = barycentric_gradients(V, F)
+    entries per row; ``L @ W`` turns a block of cochains into a block of fields at once.
+    ``g``: the :func:`barycentric_gradients`, when already computed."""
+    if g is None:
+        g = barycentric_gradients(V, F)
     m = len(F)
     e_ab = sc.index(1, F[:, [0, 1]])
     e_ac = sc.index(1, F[:, [0, 2]])
