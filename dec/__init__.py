@@ -6,6 +6,9 @@ k-cochains on any complex. See docs/conventions.md for every sign rule."""
 # laplacian and metric; those import only each other (laplacian -> metric), _validate, errors
 # and solvers, never complex; no module of dec imports this package, hodge or meshing. So the
 # order below does not matter.
+# registers the "amg" and "auto" solver backends of dec.solvers (pyamg is imported only when an
+# AMG factor is built); dec.amg imports dec.solvers, not the other way round
+from dec import amg as _amg  # noqa: F401
 from dec.cochain import Cochain
 from dec.cohomology import cohomology_basis, cohomology_generators
 from dec.complex import SimplicialComplex

@@ -14,6 +14,13 @@ backend        kind       class
 ``"superlu"``  general    :class:`SuperLUFactor`: SuperLU with partial pivoting and COLAMD
                           ordering, for any square non-singular matrix (non-symmetric,
                           indefinite, KKT systems); always available
+``"amg"``      spd        :class:`dec.amg.AMGFactor`: smoothed-aggregation AMG preconditioned
+                          CG (pyamg), relative residual 1e-12; for matrices whose direct
+                          factor does not fit in memory (priority 50, registered by
+                          :mod:`dec.amg`, imported with the package)
+``"auto"``     spd        :class:`dec.amg.AutoFactor`: the direct default when its estimated
+                          factor fits :func:`dec.amg.direct_budget`, else ``"amg"``
+                          (:func:`dec.amg.choose_backend`; priority 60)
 =============  =========  ==================================================================
 
 * :func:`spd_factor` factors a symmetric positive definite sparse matrix with the ``"spd"``
@@ -302,13 +309,17 @@ def registered_backends(kind: str = "spd") -> list[str]:
     return [b.name for b in _ranked(kind)]
 
 
-def available_backends(kind: str = "spd") -> list[str]:
+def available_backends(kind: str = "spd", *, iterative: bool = False) -> list[str]:
     """Backends of ``kind`` that work on this machine, preferred (fastest) first.
 
     For ``kind="spd"`` this is ``["cholmod", "scipy"]`` with scikit-sparse installed and
-    ``["scipy"]`` without; for ``kind="general"``, ``["superlu"]``.
+    ``["scipy"]`` without; for ``kind="general"``, ``["superlu"]``. Backends whose class sets
+    ``iterative = True`` (``"amg"``, ``"auto"`` of :mod:`dec.amg`: solutions to a tolerance,
+    not to round-off) are listed only with ``iterative=True`` (after the direct ones of
+    lower priority number) and are never the default.
     """
-    return [b.name for b in _ranked(kind) if b.available()]
+    return [b.name for b in _ranked(kind) if b.available()
+            and (iterative or not getattr(b.cls, "iterative", False))]
 
 
 def default_backend(kind: str = "spd") -> str:
@@ -673,6 +684,17 @@ class _FactorMemory:
     def nbytes_if_cheap(self) -> int | None:
         """:attr:`nbytes` when free to know (see :attr:`BaseFactor.nbytes_if_cheap`)."""
         return getattr(self._factor, "nbytes_if_cheap", None)
+
+    @property
+    def last_iterations(self) -> int:
+        """Iterations of the last solve of an iterative backend (``"amg"``: CG iterations,
+        the most over the columns); 0 for a direct factor."""
+        return int(getattr(self._factor, "last_iterations", 0))
+
+    @property
+    def factor(self) -> Factor:
+        """The inner :class:`Factor` (e.g. :class:`dec.amg.AMGFactor`, for its ``info()``)."""
+        return self._factor
 
 
 class SingularSPDSolver(_FactorMemory):
