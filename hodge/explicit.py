@@ -212,9 +212,15 @@ class Decomposer(HodgeDecomposer):
     Parameters
     ----------
     V : (n, 3) float64
+        Coordinates of any magnitude (1e-150 .. 1e150 tested): lengths are taken internally
+        in units of a power of two near the extent (:attr:`length_scale`), an exact scaling,
+        and every output is in the input's units. Rows that no face uses are dropped
+        (``unreferenced_vertices``; :attr:`vertex_rows` maps the vertices of :attr:`V` back
+        to the rows of the input).
     F : (m, 3) int
-        Closed, manifold, orientable; if inconsistently oriented it is re-oriented (each
-        component keeps the orientation of its first face; ``report["reoriented_faces"]``).
+        Manifold, orientable, closed or with boundary (``boundary=``); if inconsistently
+        oriented it is re-oriented (each component keeps the orientation of its first face;
+        ``report["reoriented_faces"]``).
     backend : {"cholmod", "scipy"}, optional
         Sparse Cholesky backend (default: the fastest installed).
     tree : str, default "bfs"
@@ -237,22 +243,34 @@ class Decomposer(HodgeDecomposer):
     def __init__(self, V, F, *, backend: str | None = None, tree: str = "bfs",
                  inner_product="area", boundary: str = "tangential") -> None:
         t0 = time.perf_counter()
-        self.V = as_points(V, "V", dim=3)
+        V = as_points(V, "V", dim=3)
         F = as_index_array(F, "F", width=3)
         if len(F) == 0:
             raise ValueError("F is empty; a decomposition needs at least one triangle")
-        if F.max() >= len(self.V):
-            raise ValueError(f"F refers to vertex {int(F.max())} but V has {len(self.V)} rows")
+        if F.max() >= len(V):
+            raise ValueError(f"F refers to vertex {int(F.max())} but V has {len(V)} rows")
+        # rows of V that no face uses (read_mesh keeps them) are dropped: V and F below are
+        # the mesh as used, vertex_rows maps its vertices back to the rows of the input V
+        used = np.zeros(len(V), dtype=bool)
+        used[F.ravel()] = True
+        self.unreferenced_vertices = int(len(V) - np.count_nonzero(used))
+        if self.unreferenced_vertices:
+            self.vertex_rows = np.nonzero(used)[0]
+            F = (np.cumsum(used) - 1)[F]
+            V = V[self.vertex_rows]
+        else:
+            self.vertex_rows = np.arange(len(V))
+        self.V = V
+        # lengths in units of a power of two near the mesh's extent, so that areas, squared
+        # norms and Gram matrices neither overflow nor underflow for coordinates of any size
+        # (exact: the parts do not change, potentials are scaled back by length_scale)
+        self.length_scale = _length_scale(V)
+        self._V = V if self.length_scale == 1.0 else V / self.length_scale
         try:
-            sc = SimplicialComplex(F, points=self.V)
+            sc = SimplicialComplex(F, points=self._V)
         except ValueError as exc:        # repeated vertices or faces: the mesh is defective
             raise ValueError(f"{exc}; or repair the mesh: hodge repair IN OUT "
                              "(meshing.repair.repair_mesh)") from exc
-        if sc.n_simplices(0) != len(self.V):
-            unused = np.setdiff1d(np.arange(len(self.V)), sc.vertices)
-            raise ValueError(f"V has {len(unused)} unreferenced vertex row(s) (first: row "
-                             f"{int(unused[0])}); remove them (every row of V must be a "
-                             "vertex of F: meshing.repair.repair_mesh does it)")
         if boundary not in BOUNDARY_CONDITIONS:
             raise ValueError(f"boundary must be one of {', '.join(BOUNDARY_CONDITIONS)}, got "
                              f"{boundary!r}")
@@ -270,25 +288,35 @@ class Decomposer(HodgeDecomposer):
             flip = osc.orientation != sc.orientation
             reoriented = int(flip.sum())
             F_used[flip] = F[flip][:, [0, 2, 1]]          # reverse the user's row
-            sc = SimplicialComplex(F_used, points=self.V)
+            sc = SimplicialComplex(F_used, points=self._V)
         self.F = F_used
         self.F.setflags(write=False)
         self.complex = sc
-        areas = ops.face_areas(self.V, self.F)
-        scale = np.mean(np.linalg.norm(self.V[self.F[:, 1]] - self.V[self.F[:, 0]], axis=1))
+        areas = ops.face_areas(self._V, self.F)
+        scale = np.mean(np.linalg.norm(self._V[self.F[:, 1]] - self._V[self.F[:, 0]], axis=1))
         bad = np.nonzero(areas <= DEGENERATE_AREA * scale ** 2)[0]
         if bad.size:
             raise ValueError(f"{bad.size} degenerate (zero-area) triangle(s); first is face "
                              f"{int(bad[0])} {self.F[bad[0]].tolist()} with area "
-                             f"{areas[bad[0]]:.3e}; remove or repair them")
-        self.areas = areas
+                             f"{areas[bad[0]] * self.length_scale ** 2:.3e}; remove or repair "
+                             "them")
+        self.areas = areas if self.length_scale == 1.0 else areas * self.length_scale ** 2
         if isinstance(inner_product, str):
-            self.weights = face_mass_weights(sc, inner_product)
+            # internal weights have the units of area in units of length_scale
+            self._weights = face_mass_weights(sc, inner_product)
+            self._weight_scale = self.length_scale ** 2
             self.inner_product_name = inner_product
         else:
-            self.weights = as_field(inner_product, "inner_product weights", len(self.F),
-                                    what="face")
+            w = as_field(inner_product, "inner_product weights", len(self.F), what="face")
+            # a constant factor does not change an orthogonal projection: weights in units of
+            # a power of two near their largest (exact), so that Gram sums cannot overflow
+            top = float(np.max(np.abs(w))) if w.size else 0.0
+            self._weight_scale = float(2.0 ** np.round(np.log2(top))) if top > 0 else 1.0
+            self._weights = w / self._weight_scale
             self.inner_product_name = "user face weights"
+        #: Face weights of the inner product, in the input's units.
+        self.weights = (self._weights if self._weight_scale == 1.0 else
+                        self._weights * self._weight_scale)
         self.backend = default_backend() if backend is None else backend
         self.tree = tree
         self.timings = {"operators": 0.0, "setup_checks": time.perf_counter() - t0}
@@ -302,20 +330,20 @@ class Decomposer(HodgeDecomposer):
                 "user face weights": "user face weights"}.get(
             self.inner_product_name,
             f"{self.inner_product_name} vertex star transferred to faces (dec.metric.star)")
-        return InnerProduct(np.repeat(self.weights, 3), name=name)
+        return InnerProduct(np.repeat(self._weights, 3), name=name)
 
     def _operators(self) -> dict:
         with self._timed("operators"):
             # straight into CSR from per-face data (hodge.operators.assemble): 5.7 s of
             # sparse products and conversions at 1e6 faces before
-            return ops.assemble(self.complex, self.V, self.F, self.weights)
+            return ops.assemble(self.complex, self._V, self.F, self._weights)
 
     @cached_property
     def surface_boundary(self):
         """:class:`dec.boundary.SurfaceBoundary`: loops, per-component g, b, b1."""
         from dec.boundary import surface_boundary
 
-        return surface_boundary(self.complex, self.V)
+        return surface_boundary(self.complex, self._V)
 
     @cached_property
     def _free(self) -> dict:
@@ -365,14 +393,34 @@ class Decomposer(HodgeDecomposer):
     def _ops(self) -> dict:
         return self._operators()
 
-    G_V = property(lambda self: self._ops["G_V"], doc="Gradient ``3|F| x |V|`` (report 1.1).")
-    M_X = property(lambda self: self.inner_product.matrix,
+    G_V = property(lambda self: self._user_op("G_V"),
+                   doc="Gradient ``3|F| x |V|`` (report 1.1).")
+    M_X = property(lambda self: self._user_op("M_X"),
                    doc="Face mass ``3|F| x 3|F|`` (the inner product).")
-    C = property(lambda self: self._ops["C"], doc="Curl ``|E| x 3|F|`` (report 1.1).")
-    D = property(lambda self: self._ops["D"], doc="Divergence ``D = G_V^T M_X``.")
-    JG_E = property(lambda self: self._ops["JG_E"], doc="``M_X^{-1} C^T`` (``3|F| x |E|``).")
-    L_V = property(lambda self: self._ops["L_V"], doc="``G_V^T M_X G_V`` (cotan Laplacian).")
-    L_E = property(lambda self: self._ops["L_E"], doc="``C M_X^{-1} C^T``.")
+    C = property(lambda self: self._user_op("C"), doc="Curl ``|E| x 3|F|`` (report 1.1).")
+    D = property(lambda self: self._user_op("D"), doc="Divergence ``D = G_V^T M_X``.")
+    JG_E = property(lambda self: self._user_op("JG_E"),
+                    doc="``M_X^{-1} C^T`` (``3|F| x |E|``).")
+    L_V = property(lambda self: self._user_op("L_V"),
+                   doc="``G_V^T M_X G_V`` (cotan Laplacian).")
+    L_E = property(lambda self: self._user_op("L_E"), doc="``C M_X^{-1} C^T``.")
+
+    def _user_op(self, name: str):
+        """An operator in the units of the input (the internal ones have lengths in units of
+        :attr:`length_scale` and weights in units of their own power of two; identical when
+        both are 1, the usual case): gradient 1/length, curl length, mass weight, and the
+        products of those."""
+        op = self.inner_product.matrix if name == "M_X" else self._ops[name]
+        length, weight = {"G_V": (-1, 0), "C": (1, 0), "D": (-1, 1), "JG_E": (1, -1),
+                          "L_V": (-2, 1), "L_E": (2, -1), "M_X": (0, 1)}[name]
+        factor = self.length_scale ** length * self._weight_scale ** weight
+        return op if factor == 1.0 else op * factor
+
+    def _user_loop(self, loop) -> dict:
+        out = dict(loop)
+        if "length" in out:
+            out["length"] = float(out["length"]) * self.length_scale
+        return out
 
     @cached_property
     def _components(self) -> tuple[int, np.ndarray]:
@@ -414,7 +462,7 @@ class Decomposer(HodgeDecomposer):
                    "boundary": self.boundary, "boundary_loops": sb.n_loops,
                    "component_boundary_loops": sb.component_loops.tolist(),
                    "component_b1": sb.component_b1.tolist(),
-                   "loops": [dict(lp) for lp in sb.loops],
+                   "loops": [self._user_loop(lp) for lp in sb.loops],
                    "b1": int(b2[1]), "relative_b1": relative,
                    "expected_harmonic_dim": int(b2[1]) if self.boundary == "tangential"
                    else relative}
@@ -507,7 +555,7 @@ class Decomposer(HodgeDecomposer):
                                       np.zeros((rng_V.A.shape[1], 0))), 0.0
         ip = self.inner_product
         G = rng_V.A
-        LW = (ops.local_potential_operator(self.complex, self.V, self.F,
+        LW = (ops.local_potential_operator(self.complex, self._V, self.F,
                                            g=self._p1_gradients()) @ W).tocsr()
         S = (rng_V.adjoint @ LW).tocsc()
         P = np.empty((S.shape[0], d))
@@ -542,7 +590,7 @@ class Decomposer(HodgeDecomposer):
         G, m = self._ops["G_V"], len(self.F)
         if G.nnz == 9 * m and np.array_equal(G.indices.reshape(m, 3, 3)[:, 0], self.F):
             return G.data.reshape(m, 3, 3).transpose(0, 2, 1)
-        return ops.barycentric_gradients(self.V, self.F)
+        return ops.barycentric_gradients(self._V, self.F)
 
     @property
     def _harmonic(self) -> np.ndarray:
@@ -573,6 +621,8 @@ class Decomposer(HodgeDecomposer):
             "poisson_incompatibility": max(self._solver_V.last_incompatibility,
                                            self._solver_E.last_incompatibility),
             "reoriented_faces": self.reoriented_faces,
+            "unreferenced_vertices": self.unreferenced_vertices,
+            "length_scale": self.length_scale,
             "vertices": sc.n_simplices(0), "edges": sc.n_simplices(1),
             "faces": sc.n_simplices(2),
         })
@@ -593,7 +643,7 @@ class Decomposer(HodgeDecomposer):
             return 0.0
         faces, u = self._boundary_directions
         ht = h.reshape(-1, 3)[faces]
-        w = self.weights[faces]
+        w = self._weights[faces]
         num = float(np.sum(w * np.einsum("ij,ij->i", ht, u) ** 2))
         nx = self.inner_product.norm(x)
         return float(np.sqrt(num)) / nx if nx > 0 else 0.0
@@ -601,7 +651,7 @@ class Decomposer(HodgeDecomposer):
     @cached_property
     def _face_normals(self) -> np.ndarray:
         """Unit normals of the (oriented) faces, computed once for every field."""
-        return ops.face_normals(self.V, self.F)
+        return ops.face_normals(self._V, self.F)
 
     @cached_property
     def _boundary_directions(self) -> tuple[np.ndarray, np.ndarray]:
@@ -611,7 +661,7 @@ class Decomposer(HodgeDecomposer):
         rows = np.nonzero(self.surface_boundary.edge_mask)[0]
         faces = abs(sc.boundary(2)).tocsr()[rows].indices    # one face per boundary edge
         E = sc.simplices(1)[rows]
-        u = self.V[E[:, 1]] - self.V[E[:, 0]]
+        u = self._V[E[:, 1]] - self._V[E[:, 0]]
         if self.boundary == "tangential":
             u = np.cross(u, self._face_normals[faces])
         return faces, u / np.linalg.norm(u, axis=1, keepdims=True)
@@ -620,9 +670,13 @@ class Decomposer(HodgeDecomposer):
         m = len(self.F)
         fr = self._free
         full = {}
-        for key, idx, n in (("f", fr["vertices"], self.G_V.shape[1]),
-                            ("g", fr["edges"], self.C.shape[0])):
-            p = potentials[key]
+        for key, idx, n in (("f", fr["vertices"], self._ops["G_V"].shape[1]),
+                            ("g", fr["edges"], self._ops["C"].shape[0])):
+            # back to the input's units: f = length x field (G f), g = length x field x
+            # weight / length^2 (M^-1 C^T g)
+            factor = self.length_scale if key == "f" else \
+                self._weight_scale / self.length_scale
+            p = potentials[key] if factor == 1.0 else potentials[key] * factor
             if len(idx) == n:
                 full[key] = p
             else:                                      # zero on the constrained unknowns
@@ -630,6 +684,19 @@ class Decomposer(HodgeDecomposer):
                 full[key][idx] = p
         return Decomposition({k: p.reshape(m, 3) for k, p in parts.items()}, full,
                              remainder.reshape(m, 3), report)
+
+
+def _length_scale(V: np.ndarray) -> float:
+    """1 for coordinates of ordinary size (extent within 2^-30 .. 2^30), else the power of two
+    nearest the extent: dividing by it is exact, and it keeps squares of lengths, areas and
+    Gram sums in range (coordinates of 1e+-150 overflow or underflow their fourth powers)."""
+    lo = V.min(axis=0)
+    ext = float(np.max(V.max(axis=0) - lo)) if len(V) else 0.0
+    if not np.isfinite(ext):             # the extent itself overflows: halve first
+        ext = 2.0 * float(np.max(V.max(axis=0) / 2 - lo / 2))
+    if ext <= 0 or 2.0 ** -30 <= ext <= 2.0 ** 30:
+        return 1.0
+    return float(2.0 ** np.round(np.log2(ext)))
 
 
 def decompose(V, F, v, **kwargs) -> Decomposition:
