@@ -1,19 +1,19 @@
 """Mesh files in and out (libigl, meshio) and conversions from/to open3d.
 
 Formats: triangle meshes ``.obj .off .ply .stl`` (read by strict Python parsers for OBJ, OFF
-and ASCII STL and by meshio for PLY, whose body is then checked against its header, and binary
-STL; never by libigl's C++ readers, which abort the process on malformed files; polygons are
-split into fans, a face of fewer than 3 vertices or a non-integer index is an error, and so is
-a file holding more or less than its header declares; written by libigl; STL facets come
-unmerged and are welded by exact coordinate equality), tet or triangle meshes ``.vtu .vtk .msh
-.mesh`` (meshio; ``.msh`` is written as Gmsh 4.1 binary). Every reader returns fresh ``(V, S)``
-arrays: ``V`` float64 (n, 3), ``S`` int64 (m, 3) triangles or (m, 4) tets (when a file holds
-both, the tets). Precision of a write/read round trip: ``.ply`` is written as binary PLY with
-float64 coordinates (exact; libigl's ASCII PLY would keep only about 6 digits), ``.stl`` as
-binary STL (float32 by the format), ``.obj``/``.off`` as text with 15 significant digits (about
-5e-15 relative); the meshio formats are exact. Unreferenced vertices are kept in ``V`` (the
-complex built from ``S`` ignores them); :func:`read_mesh` reports their number in its ``info``
-dict.
+and ASCII STL, by numpy for binary STL and by meshio for PLY, whose body is then checked
+against its header; never by libigl's C++ readers, which abort the process on malformed files;
+polygons are split into fans, a face of fewer than 3 vertices or a non-integer index is an
+error, and so is a file holding more or less than its header declares; written by libigl; STL
+facets come unmerged and are welded by exact coordinate equality), tet or triangle meshes
+``.vtu .vtk .msh .mesh`` (meshio; ``.msh`` is written as Gmsh 4.1 binary). Every reader returns
+fresh ``(V, S)`` arrays: ``V`` float64 (n, 3), ``S`` int64 (m, 3) triangles or (m, 4) tets
+(when a file holds both, the tets). Precision of a write/read round trip: ``.ply`` is written
+as binary PLY with float64 coordinates (exact; libigl's ASCII PLY would keep only about 6
+digits), ``.stl`` as binary STL (float32 by the format), ``.obj``/``.off`` as text with 15
+significant digits (about 5e-15 relative); the meshio formats are exact. Unreferenced vertices
+are kept in ``V`` (the complex built from ``S`` ignores them); :func:`read_mesh` reports their
+number in its ``info`` dict.
 
 Per-cell data (:func:`write_mesh` ``cell_data``): ``.vtu``, ``.vtk`` and ``.msh`` keep any
 number of named ``(m,)`` or ``(m, c)`` arrays exactly; ``.mesh`` (Medit) keeps one integer
@@ -69,9 +69,18 @@ class MeshReadError(ValueError):
 
 
 def _weld(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Merge vertices with identical coordinates (STL stores three per facet)."""
-    uniq, inv = np.unique(V, axis=0, return_inverse=True)
-    return uniq, inv.reshape(-1)[F]
+    """Merge vertices with identical coordinates (STL stores three per facet): rows sorted
+    lexicographically (``np.lexsort``, the order of ``np.unique(V, axis=0)`` at a fifth of
+    its cost), a new vertex wherever a row differs from the one before."""
+    if not len(V):
+        return V, F
+    order = np.lexsort(V.T[::-1])
+    Vs = V[order]
+    new = np.ones(len(V), dtype=bool)
+    new[1:] = (Vs[1:] != Vs[:-1]).any(axis=1)
+    inv = np.empty(len(V), dtype=np.int64)
+    inv[order] = np.cumsum(new) - 1
+    return Vs[new], inv[F]
 
 
 def _first_line(exc: BaseException) -> str:
@@ -284,6 +293,15 @@ def _stl_is_binary(path: Path) -> bool:
     return 84 + 50 * int.from_bytes(head[80:84], "little") == size
 
 
+def _read_stl_binary(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """A binary STL of consistent size (:func:`_stl_is_binary`): 50-byte records of a normal,
+    three float32 points and a uint16 attribute after the 84-byte header; facets unwelded."""
+    rec = np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
+    data = np.fromfile(path, dtype=rec, offset=84)
+    V = data["v"].reshape(-1, 3).astype(np.float64)
+    return V, np.arange(len(V), dtype=np.int64).reshape(-1, 3)
+
+
 def _read_stl_ascii(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """An ASCII STL: ``solid [name]``, facets ``facet normal nx ny nz``, ``outer loop``,
     three ``vertex x y z``, ``endloop``, ``endfacet``, then ``endsolid [name]`` (several solids
@@ -312,17 +330,18 @@ def _read_stl_ascii(path: Path) -> tuple[np.ndarray, np.ndarray]:
                                 f"{len(tokens)} tokens are not whole facets of "
                                 f"{len(_STL_FACET)} tokens 'facet normal nx ny nz outer loop "
                                 "vertex x y z (x3) endloop endfacet')")
-        arr = np.array(tokens, dtype=object).reshape(-1, len(_STL_FACET))
-        ok = np.ones(len(arr), dtype=bool)
+        n, m = len(_STL_FACET), len(tokens) // len(_STL_FACET)
+        # column i of the facets is the list slice tokens[i::n] (compared and parsed in C)
         for i in words:
-            ok &= arr[:, i] == _STL_FACET[i]
-        if not ok.all():
-            f = int(np.flatnonzero(~ok)[0])
-            raise MeshReadError(f"{path}: could not read as a mesh (solid {k}, facet {f}: "
-                                f"{' '.join(arr[f])[:160]!r} is not 'facet normal nx ny nz outer "
-                                "loop vertex x y z (x3) endloop endfacet')")
+            col = tokens[i::n]
+            if col.count(_STL_FACET[i]) != m:
+                f = next(j for j, t in enumerate(col) if t != _STL_FACET[i])
+                raise MeshReadError(f"{path}: could not read as a mesh (solid {k}, facet {f}: "
+                                    f"{' '.join(tokens[f * n:(f + 1) * n])[:160]!r} is not "
+                                    "'facet normal nx ny nz outer loop vertex x y z (x3) "
+                                    "endloop endfacet')")
         try:
-            xyz = arr[:, nums].astype(np.float64)
+            xyz = np.stack([np.array(tokens[i::n], dtype=np.float64) for i in nums], axis=1)
         except ValueError as exc:
             raise MeshReadError(f"{path}: could not read as a mesh (solid {k}: a coordinate "
                                 f"that is not a number: {_first_line(exc)})") from None
@@ -535,8 +554,9 @@ def read_mesh(path) -> tuple[np.ndarray, np.ndarray, dict]:
                     V, S = _read_obj(path)
                 elif ext == ".off":
                     V, S = _read_off(path)
-                elif ext == ".stl" and not _stl_is_binary(path):
-                    V, S = _read_stl_ascii(path)
+                elif ext == ".stl":
+                    V, S = _read_stl_binary(path) if _stl_is_binary(path) else \
+                        _read_stl_ascii(path)
                 else:
                     m = _meshio_read(path, ext)
                     V = np.asarray(m.points, dtype=np.float64)
