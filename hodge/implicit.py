@@ -106,6 +106,11 @@ COSINE_MIN, COSINE_MIN_VOLUME = 0.99, 0.9
 CROSS_CHECK_MAX_FACES = 50_000
 #: Default number of random samples beyond 2g used to span ker H2, and the largest count.
 EXTRA_SAMPLES, MAX_SAMPLES = 12, 400
+#: Smallest number of samples added per sampling round when the previous ones were all
+#: independent, and the samples kept beyond dim ker H2 (oversampling: the smallest singular
+#: value of the d-dimensional part of m random samples grows like sqrt(m) - sqrt(d), and
+#: the solver error of the samples is amplified by its inverse).
+SAMPLE_STEP, SAMPLE_MARGIN = 8, 6
 #: Rank tolerance of the projected samples, relative to the size of the inputs.
 SAMPLE_RANK_TOL = 1e-8
 #: Floor of the surface weights, relative to the mean level-set area per tet: a tet that the
@@ -131,6 +136,15 @@ def ker_B_V_dim(band) -> int:
     E = band.surface.vertex_edge
     graph = sp.csr_matrix((np.ones(len(E)), (E[:, 0], E[:, 1])), shape=(n, n))
     return int(connected_components(graph, directed=False)[0])
+
+
+def _sample_increment(m: int) -> int:
+    """Samples added to ``m`` that were all independent: a quarter of them, at least
+    :data:`SAMPLE_STEP`. Each sample costs two factor solves with refinement, and ker H2 is
+    only a little larger than the first batch on the built-in bands (wireframe: 24-30 for a
+    first batch of 18), so small steps waste fewer solves than doubling (18 -> 26 -> 34
+    columns instead of 18 -> 36, and 42 instead of 72 should d reach 36)."""
+    return max(SAMPLE_STEP, m // 4)
 
 
 def _check_crossing_band(band, surface_components: int) -> int:
@@ -176,8 +190,9 @@ class ImplicitDecomposer(HodgeDecomposer):
         against the explicit harmonic basis on M0 are 0.5-0.7 on the built-in bands, so its
         certificate FAILs there (the cross-check is doing its job).
     samples : int, optional
-        Number of random fields used to span ``ker H2`` (default ``2g + 12``; doubled while it
-        is not enough, up to ``max_samples``).
+        Number of random fields used to span ``ker H2`` (default ``2g + 12``; while they
+        are all independent, grown by a quarter, at least :data:`SAMPLE_STEP`; then topped up
+        to ``dim ker H2 +`` :data:`SAMPLE_MARGIN`; at most ``max_samples``).
     seed : int
         Seed of those random fields (the spanned space does not depend on it).
     backend : str, optional
@@ -408,30 +423,46 @@ class ImplicitDecomposer(HodgeDecomposer):
     # ---------------------------------------------------------------- harmonic space
     @cached_property
     def _kernel(self) -> dict:
-        """Orthonormal basis of ker H2 (dimension d) and the Rayleigh-Ritz data of L_H."""
+        r"""Orthonormal basis of ker H2 (dimension d) and the Rayleigh-Ritz data of L_H.
+
+        Random fields ``Z`` are projected by :meth:`_sample_kernel`, in rounds (the first of
+        ``samples`` columns, then growing by :func:`_sample_increment` while the rank ``d``
+        equals their number, then topped up to ``d +`` :data:`SAMPLE_MARGIN`; at most
+        ``max_samples``). Everything tall is kept
+        in the scaled coordinates :math:`Y = M^{1/2} P_H Z`, so that the Gram matrix
+        :math:`Y^T Y` is grown block by block with GEMMs and no weighted copies; the
+        M-orthonormal basis is :math:`Q = M^{-1/2} Y C` with ``C`` from the eigenvectors of
+        the Gram matrix and one Cholesky re-orthonormalisation. :math:`Q^T L_H Q` is formed
+        from the factors of :math:`L_H = D^T M_V^{-1} D + C_3^T M_{F^i}^{-1} C_3`
+        (:math:`D = G^T M_T`): two sparse products with ``Q``, no assembled ``L_H``."""
         t = time.perf_counter()
         k = len(self.T)
         m = self.samples or 2 * self.genus + EXTRA_SAMPLES
         rng = np.random.default_rng(self.seed)
-        Mw = self.M
-        X = np.zeros((3 * k, 0))
-        gram = np.zeros((0, 0))                           # X^T M X, grown block by block
-        input_norm = 0.0
+        sw = np.sqrt(self.M)
+        blocks: list[np.ndarray] = []                     # Y = M^(1/2) P_H Z, by round
+        gram = np.zeros((0, 0))                           # Y^T Y, grown block by block
+        have, input_norm = 0, 0.0
         while True:
-            # keep the samples already projected; add new ones up to m columns
-            Z = rng.standard_normal((3 * k, m - X.shape[1]))
-            input_norm = max(input_norm, float(np.sqrt((Mw[:, None] * Z * Z).sum(0)).max()))
-            P = self.project_harmonic_space(Z)
+            # uniform entries: any continuous distribution spans ker H2 with probability 1,
+            # and these are 3x cheaper to draw than normal ones (1e8 of them at 1e6 tets)
+            # uniform entries: any continuous distribution spans ker H2 with probability 1,
+            # and these are 3x cheaper to draw than normal ones (1e8 of them at 1e6 tets)
+            Z = rng.random((3 * k, m - have))
+            Z -= 0.5
+            input_norm = max(input_norm, float(np.sqrt(
+                np.einsum("ij,ij,i->j", Z, Z, self.M)).max()))
+            Y = self._sample_kernel(Z)
             del Z
-            # P_H x is tangent to the level sets exactly; remove the normal round-off, which
-            # the surface weights amplify where a tet holds little level-set area
-            P -= self._normal(P)
-            MP = Mw[:, None] * P
-            cross = X.T @ MP
-            gram = np.block([[gram, cross], [cross.T, P.T @ MP]])
-            del MP
-            X = np.hstack([X, P])
-            del P
+            Y *= sw[:, None]
+            if blocks:
+                cross = np.vstack([B.T @ Y for B in blocks])
+                gram = np.block([[gram, cross], [cross.T, Y.T @ Y]])
+            else:
+                gram = Y.T @ Y
+            blocks.append(Y)
+            have = m
+            del Y
             # singular values of M^(1/2) X from its small Gram matrix (GEMMs instead of a
             # QR of the tall matrix: 7.8 s -> < 1 s on the wireframe's 9.7e4 x 72 samples);
             # the genuine directions keep about sqrt(d / 2k) of a random input (>= 1e-4
@@ -444,32 +475,88 @@ class ImplicitDecomposer(HodgeDecomposer):
             # (genus 0) the projected samples are pure round-off and must count as zero
             tol = SAMPLE_RANK_TOL * input_norm
             d = int((s > tol).sum())
-            if d < m or m >= self.max_samples:
+            if d <= m - SAMPLE_MARGIN or m >= self.max_samples:
                 break
-            m = min(2 * m, self.max_samples)
+            # d < m: d is known, top up to d + SAMPLE_MARGIN; d == m: grow by a quarter
+            m = min(d + SAMPLE_MARGIN if d < m else m + _sample_increment(m),
+                    self.max_samples)
         if d >= m:
             raise TopologyError(
                 f"ker H2 has dimension >= {m}: too large to span by sampling; use a thinner "
                 "band (the crossing tets, tet_band's default) ")
-        Q = X @ (V_[:, :d] / s[:d]) if d else np.zeros((3 * k, 0))
-        del X
-        if d:                                  # a second M-orthonormalisation (Cholesky)
-            R = np.linalg.cholesky(Q.T @ (Mw[:, None] * Q))
-            Q = sla.solve_triangular(R, Q.T, lower=True).T
-        LQ = self.L_H @ Q
-        QLQ = Q.T @ LQ
+
+        if d:
+            # Q = M^(-1/2) Y C: C from the eigenvectors, then a second orthonormalisation by
+            # the Cholesky factor of C^T (Y^T Y) C (the d x d Gram matrix of Y C, from the
+            # exact Gram matrix of the samples: no second pass over the tall blocks)
+            C = V_[:, :d] / s[:d]
+            R = np.linalg.cholesky(C.T @ gram @ C)
+            C = C @ sla.solve_triangular(R, np.eye(d), lower=True).T
+            Q = np.empty((3 * k, d))
+            buf = np.empty((3 * k, d)) if len(blocks) > 1 else None
+            row = 0
+            for i, B in enumerate(blocks):               # Q = sum over the rounds Y_b C_b
+                np.matmul(B, C[row:row + B.shape[1]], out=Q if i == 0 else buf)
+                if i:
+                    Q += buf
+                row += B.shape[1]
+            del blocks, buf
+            # and the exact one, from the Gram matrix of Q itself (one GEMM; C^T gram C
+            # carries the eigenvectors' error, ~1e-12 here): Q <- Q R^-T by an in-place
+            # triangular solve on the transposed view
+            R = np.linalg.cholesky(Q.T @ Q)
+            Q = sla.blas.dtrsm(1.0, R, Q.T, lower=1, overwrite_b=1).T
+            Q /= sw[:, None]
+            MTQ = self.mass["M_T"][:, None] * Q
+            DQ = self._G_T @ MTQ                          # D Q, D = G^T M_T
+            MQ = Q.T @ MTQ
+            del MTQ
+            C3Q = self.C_3 @ Q
+            wF = np.repeat(1.0 / self.mass["M_Fi"], 3)
+            QLQ = DQ.T @ (DQ / self.mass["M_V"][:, None]) + C3Q.T @ (wF[:, None] * C3Q)
+            del DQ, C3Q
+            QLQ = 0.5 * (QLQ + QLQ.T)
+        else:
+            del blocks
+            Q, QLQ = np.zeros((3 * k, 0)), np.zeros((0, 0))
         evals, evecs = np.linalg.eigh(QLQ)
         # Rayleigh quotients against the tet volumes, scaled by h^2 (the certificate's count)
         if d:
-            MQ = Q.T @ (self.mass["M_T"][:, None] * Q)
-            rho = sla.eigh(0.5 * (QLQ + QLQ.T), 0.5 * (MQ + MQ.T), eigvals_only=True)
+            rho = sla.eigh(QLQ, 0.5 * (MQ + MQ.T), eigvals_only=True)
             rho = rho * float(self.band.spacing) ** 2
         else:
             rho = np.zeros(0)
         self.timings["harmonic_space"] = time.perf_counter() - t
         return {"Q": Q, "dim": d, "evals": evals, "evecs": evecs, "rho": rho,
                 "sv_gap": float(s[d] / s[d - 1]) if 0 < d < len(s) else 0.0,
-                "LQ_diag": np.einsum("ij,ij->j", Q, LQ)}
+                "LQ_diag": np.diag(QLQ).copy()}
+
+    @cached_property
+    def _G_T(self) -> sp.csr_matrix:
+        """:math:`G^T` as CSR (products with tall blocks of columns)."""
+        return self.G.T.tocsr()
+
+    def _sample_kernel(self, Z: np.ndarray) -> np.ndarray:
+        r""":math:`P_H Z` for a block of columns, without temporaries per part: ``Z`` minus
+        its curl-free and divergence-free projections, then projected onto the tangent
+        planes. The last step removes the normal part of ``Z`` and, in the same pass, the
+        normal round-off of the two projections (exactly tangential in exact arithmetic;
+        the surface weights amplify that round-off where a tet holds little level-set area):
+        the same as :meth:`project_harmonic_space` followed by the removal of the normal
+        round-off, which is what the samples were made with before."""
+        P = None
+        for r in self.core.ranges:
+            if isinstance(r, OperatorRange):
+                part = r.project(Z)[0]
+                if P is None:
+                    P = Z - part
+                else:
+                    P -= part
+                del part
+        if P is None:                                      # pragma: no cover - no ranges
+            P = Z.copy()
+        P -= self._normal(P)
+        return P
 
     def _select_harmonic(self) -> np.ndarray:
         kern = self._kernel
