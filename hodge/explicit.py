@@ -48,7 +48,7 @@ import scipy.sparse as sp
 from dec import SimplicialComplex, TopologyError
 from dec import metric as dec_metric
 from dec._validate import as_field, as_index_array, as_points
-from dec.geometry import TINY, VANISH_RTOL
+from dec.geometry import TINY, VANISH_RTOL, triangle_areas
 from dec.projection import (
     GRAM_RANK_TOL,
     ROW_CHUNK,
@@ -102,8 +102,17 @@ def face_mass_weights(sc: SimplicialComplex, kind: str = "area") -> np.ndarray:
     if kind not in INNER_PRODUCTS:
         raise ValueError(f"inner_product must be one of {', '.join(INNER_PRODUCTS)} or an "
                          f"array of positive face weights, got {kind!r}")
-    area = dec_metric.volumes(sc, 2)
+    if sc.dim == 2 and sc.points is not None and sc.points.shape[1] == 3:
+        # the cross-product formula of dec.metric.volumes (same bits) without its second
+        # area pass and mean edge lengths for the degeneracy check (1.4 s at 1e6 faces):
+        # zero areas are refused below, and by Decomposer before
+        area = triangle_areas(sc.points, sc.simplices(2))
+    else:
+        area = dec_metric.volumes(sc, 2)
     if kind == "area":
+        bad = np.nonzero(~(area > 0))[0]
+        if bad.size:
+            raise ValueError(f"face {int(bad[0])} has zero area; remove degenerate faces")
         return area
     F = sc.simplices(2)
     s = np.asarray(dec_metric.star(sc, 0, kind).sum(axis=1)).reshape(-1)
