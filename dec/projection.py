@@ -93,8 +93,10 @@ GRAM_RANK_TOL = 1e-10
 #: Bytes of one block of fields in :meth:`HodgeDecomposer.decompose_many` (the default chunk
 #: size is this over the bytes of one field): 128 MiB, about 5 face fields at 1e6 faces.
 MANY_CHUNK_BYTES = 1 << 27
-#: Most fields per block solve of :meth:`HodgeDecomposer.decompose_many`.
-MANY_CHUNK_MAX = 32
+#: Most fields per block solve of :meth:`HodgeDecomposer.decompose_many` (at 1e5 faces,
+#: blocks of 4 to 32 fields measured the same time per field within the noise of a loaded
+#: machine; larger blocks only cost memory).
+MANY_CHUNK_MAX = 8
 
 
 def _json_safe(value):
@@ -826,11 +828,20 @@ class HodgeDecomposer:
         pots = {name: _as_rows(p) for name, p in pots_c.items()}
         del cols, pots_c
         h_proj = _as_rows(H @ coeffs) if d else np.zeros_like(Xr)
-        explained = sum(parts.values())
-        h = Xr - explained if self.harmonic_from == "remainder" else h_proj
+        # x - sum of the range parts, accumulated in place (every new block of a large chunk
+        # is fresh memory, whose first touch costs more than the arithmetic)
+        rest = Xr.copy()
+        for p in parts.values():
+            rest -= p
+        if self.harmonic_from == "remainder":
+            h = rest
+            remainder = rest - h_proj
+        else:
+            h = h_proj
+            remainder = rest
+            remainder -= h_proj
+        del rest
         parts["harmonic"] = h
-        remainder = Xr - explained - h_proj
-        del explained
         absorb = self.remainder_part if self.harmonic_from == "projection" else None
         if absorb is not None:
             # the remainder (in the complement of the ranges, M-orthogonal to the certified
@@ -845,14 +856,23 @@ class HodgeDecomposer:
         off_norm = None
         if self.harmonic_from == "remainder":
             # the part of the remainder h off the certified space: h - H H^T M h
-            off = h - _as_rows(H @ ip.inner(H, h.T)) if d else h
+            if d:
+                off = _as_rows(H @ ip.inner(H, h.T))
+                np.subtract(h, off, out=off)
+            else:
+                off = h
             off_norm = np.sqrt(np.clip(ip.inner_rows(off, off), 0.0, None))
             del off
         # |x - sum of the parts| / |x|, the sum including the harmonic projection H c (for
         # "remainder" variants: with h replaced by H c, so the sum is not exact by design)
-        recon = (np.linalg.norm(Xr - sum(parts.values()), axis=1) if absorb is not None else
-                 np.linalg.norm(remainder, axis=1)) / np.maximum(np.linalg.norm(Xr, axis=1),
-                                                                 TINY)
+        if absorb is not None:
+            gap = Xr.copy()
+            for p in parts.values():
+                gap -= p
+        else:
+            gap = remainder
+        recon = _row_norms(gap) / np.maximum(_row_norms(Xr), TINY)
+        del gap
         kernel = np.sqrt(np.clip(ip.inner_rows(remainder, remainder), 0.0, None)) / den
         solved = [r for r in core.ranges if not isinstance(r, PointwiseRange)]
         solvers = {r.name: {"backend": r.backend, "nbytes": r.nbytes} for r in solved}
@@ -892,6 +912,11 @@ class HodgeDecomposer:
                 details=details)
             out.append(self._make_result(parts_j, pots_j, rem_j, report, x))
         return out
+
+
+def _row_norms(a: np.ndarray) -> np.ndarray:
+    """Euclidean norm of each row of a ``(k, n)`` block, without a block-sized temporary."""
+    return np.sqrt(np.einsum("kn,kn->k", a, a))
 
 
 def _as_rows(block: np.ndarray) -> np.ndarray:

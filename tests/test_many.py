@@ -83,7 +83,7 @@ def test_explicit_stack_equals_one_field_at_a_time(torus):
 def test_default_chunk_and_list_input(torus):
     V, F, dcp = torus
     fields = tangent_fields(V, F, 3, seed=1)
-    assert dcp.many_chunk_size() == 32                    # 1e3 faces: the cap
+    assert dcp.many_chunk_size() == 8                     # 1e3 faces: the cap
     many = dcp.decompose_many(list(fields))
     assert isinstance(many, list) and len(many) == 3
     for v, res in zip(fields, many, strict=True):
@@ -226,3 +226,24 @@ def test_cli_stack_bad_shapes(tmp_path, capsys):
     np.save(tmp_path / "empty.npy", np.zeros((0, len(F), 3)))
     assert main(["decompose", str(mesh), "--field", str(tmp_path / "empty.npy")]) == 2
     assert "no fields" in capsys.readouterr().err
+
+
+def test_cli_progress_bar_only_on_a_terminal(tmp_path, capsys, monkeypatch):
+    import sys
+
+    from hodge.cli import main
+    from meshing.io import write_mesh
+
+    V, F = P.torus(n_major=12, n_minor=6)
+    write_mesh(tmp_path / "t.obj", V, F)
+    np.save(tmp_path / "s.npy", tangent_fields(V, F, 3))
+    argv = ["decompose", str(tmp_path / "t.obj"), "--field", str(tmp_path / "s.npy")]
+    monkeypatch.delenv("HODGE_PROGRESS", raising=False)
+    assert main(argv) == 0
+    assert capsys.readouterr().err == ""                   # not a terminal: quiet
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    assert main(argv) == 0
+    err = capsys.readouterr().err
+    assert "decomposing:" in err and "/3 [" in err          # the tqdm bar
+    assert main([*argv, "--quiet"]) == 0
+    assert "/3 [" not in capsys.readouterr().err
