@@ -309,10 +309,13 @@ def marching_tets(V, T, values, level=0.0) -> LevelSetMesh:
     edge_kind = np.where(shared, 3, 4).astype(np.int64)
     edge_triangle = np.full((e0, 3), -1, dtype=np.int64)
     if shared.any():
-        four = np.sort(np.concatenate([Lu[shared], Lw[shared]], axis=1), axis=1)
-        keep = np.concatenate([np.ones((len(four), 1), dtype=bool),
-                               four[:, 1:] != four[:, :-1]], axis=1)
-        edge_triangle[shared] = four[keep].reshape(-1, 3)
+        # the three distinct labels of (a_u, b_u, a_w, b_w), sorted: a_u < b_u, and z is
+        # the label of w's edge that u's edge lacks (min/max instead of a row sort)
+        x, y = Lu[shared, 0], Lu[shared, 1]
+        aw, bw = Lw[shared, 0], Lw[shared, 1]
+        z = np.where((aw == x) | (aw == y), bw, aw)
+        c0, c2 = np.minimum(x, z), np.maximum(y, z)
+        edge_triangle[shared] = np.stack([c0, x + y + z - c0 - c2, c2], axis=1)
 
     # (edge, tet) incidences: every tet containing the edge's ambient simplex has the edge as a
     # side (kind 3) or diagonal (kind 4) of its level-set polygon
@@ -410,24 +413,31 @@ def _corner_interpolator(Tc, vertex_edge, t, edges0, edge_kind, edge_triangle, p
     wt = 0.5 * np.stack([1.0 - t[u], t[u], 1.0 - t[w], t[w]], axis=1)
     k3 = np.nonzero(edge_kind == 3)[0]
     if k3.size:
+        # one column at a time (1-D passes; a (n, 4) reduction along its short axis is
+        # several times slower): the weight of triangle label j sums the matching labels
         tri = edge_triangle[k3]
         L3, W3 = lab[k3], wt[k3]
         merged = np.zeros((len(k3), 4))
         for j in range(3):
-            merged[:, j] = (W3 * (L3 == tri[:, j:j + 1])).sum(axis=1)
+            tj = tri[:, j]
+            for c in range(4):
+                merged[:, j] += np.where(L3[:, c] == tj, W3[:, c], 0.0)
         lab[k3, :3], lab[k3, 3] = tri, -1
         wt[k3] = merged
     L = lab[pe]
     W = wt[pe] / count[pe][:, None]
     Tt = Tc[pt]
-    loc = np.zeros(L.shape, dtype=np.int64)
-    for i in range(1, 4):
-        loc += i * (Tt[:, i:i + 1] == L)
+    # local corner of each label in its tet: int8 arithmetic on the 4 comparisons (the
+    # labels of a tet are distinct, so exactly one matches a valid label)
+    eq0, eq1, eq2, eq3 = ((Tt[:, i:i + 1] == L) for i in range(4))
+    loc = eq1.view(np.int8) + 2 * eq2.view(np.int8) + 3 * eq3.view(np.int8)
     valid = L >= 0
-    if not (np.take_along_axis(Tt, loc, axis=1) == L)[valid].all():  # pragma: no cover
+    if not (eq0 | eq1 | eq2 | eq3)[valid].all():  # pragma: no cover
         raise RuntimeError("internal error: a crossing edge is not in its tet")
+    del eq0, eq1, eq2, eq3
     corner = (4 * pt[:, None] + loc)[valid]
-    nnz_row = np.bincount(pe, weights=valid.sum(axis=1), minlength=e0).astype(np.int64)
+    # 4 corners per incident tet for a kind-4 edge, 3 for kind 3
+    nnz_row = count * np.where(edge_kind == 3, 3, 4)
     indptr = np.concatenate([[0], np.cumsum(nnz_row)])
     B = sp.csr_matrix((W[valid], corner, indptr), shape=(e0, 4 * k))
     B.has_sorted_indices = False
