@@ -144,28 +144,40 @@ class FactoredFieldBasis:
     ndim = 2
     dtype = np.dtype(np.float64)
 
+    #: Up to this many columns the dense array is made once and used for every product (96 MB
+    #: at 1e6 faces for 4 columns; the closed genus-1 and genus-2 cases).
+    DENSE_MAX = 4
+
     def __init__(self, local: sp.csr_matrix, G: sp.csr_matrix, potentials: np.ndarray) -> None:
         self._local, self._G, self._pot = sp.csr_matrix(local), G, potentials
-        self._GT = G.T.tocsr()
+        self._GT = G.T                                    # a CSC view, no copy
         self.shape = (G.shape[0], potentials.shape[1])
+        self._dense = self._product(np.eye(self.shape[1])) if self.shape[1] <= \
+            self.DENSE_MAX else None
 
     @property
     def nbytes(self) -> int:
         """Bytes held by the factors (the gradient is the decomposer's)."""
         L = self._local
+        dense = 0 if self._dense is None else self._dense.nbytes
         return int(self._pot.nbytes + L.data.nbytes + L.indices.nbytes + L.indptr.nbytes
-                   + self._GT.data.nbytes + self._GT.indices.nbytes + self._GT.indptr.nbytes)
+                   + dense)
 
-    def __matmul__(self, c):
-        c = np.asarray(c, dtype=np.float64)
+    def _product(self, c: np.ndarray) -> np.ndarray:
         out = self._G @ (self._pot @ c)
         np.negative(out, out=out)
         out += self._local @ c
         return out
 
+    def __matmul__(self, c):
+        c = np.asarray(c, dtype=np.float64)
+        return self._dense @ c if self._dense is not None else self._product(c)
+
     def rmatmat(self, y):
         """:math:`Q^T y` for a field ``(3m,)`` or a block ``(3m, k)``."""
         y = np.asarray(y, dtype=np.float64)
+        if self._dense is not None:
+            return self._dense.T @ y
         return self._local.T @ y - self._pot.T @ (self._GT @ y)
 
     @property
@@ -173,6 +185,8 @@ class FactoredFieldBasis:
         return _Adjoint(self)
 
     def __getitem__(self, key):
+        if self._dense is not None:
+            return np.array(self._dense[key])
         if isinstance(key, slice):
             lo, hi, step = key.indices(self.shape[0])
             if step == 1:
@@ -183,8 +197,9 @@ class FactoredFieldBasis:
         return self.toarray()[key]
 
     def toarray(self) -> np.ndarray:
-        """The dense ``(3m, r)`` array."""
-        return self @ np.eye(self.shape[1])
+        """The dense ``(3m, r)`` array (a new one)."""
+        return self._dense.copy() if self._dense is not None else \
+            self._product(np.eye(self.shape[1]))
 
     def copy(self) -> np.ndarray:
         return self.toarray()
