@@ -18,9 +18,10 @@ it is given (:meth:`hodge.Decomposer.decompose_many`: one block solve per chunk)
 * :func:`worker_stats` reports, per worker, how many times each mesh was built and how many
   fields it decomposed (what the tests check: one build per worker).
 
-Memory: each worker holds one decomposer (see docs/scaling.md: about 1.1 kB per face for
-the factors, operators and harmonic basis) plus one chunk of fields and their parts; the
-results travel back to the client, which holds what it keeps of them.
+Memory: each worker holds one decomposer (docs/scaling.md: about 3 kB per face for the
+mesh, operators, factors and harmonic basis, measured at 1e5 and 1e6 faces) plus one task of
+fields and their parts (about 110 bytes per face per field); the results travel back to the
+client, which holds what it keeps of them.
 
 Example::
 
@@ -120,10 +121,10 @@ def clear_cache(client) -> dict:
 
 def connect(scheduler: str | None = None):
     """``(client, close)`` for ``scheduler``: ``"local:N"`` starts a ``LocalCluster`` of ``N``
-    single-threaded worker processes (dashboard on a free port), any other string is a scheduler address
-    (``tcp://host:8786``); None uses the current default client, or starts a local cluster of
-    one worker per core. ``close()`` closes what this call started (nothing for an existing
-    client)."""
+    single-threaded worker processes (dashboard on a free port), any other string is a
+    scheduler address (``tcp://host:8786``); None uses the current default client, or starts
+    a local cluster of one worker per core. ``close()`` closes what this call started
+    (nothing for an existing client)."""
     from distributed import Client, LocalCluster
 
     if scheduler is None:
