@@ -40,7 +40,8 @@ Conventions (all vectorised, no Python loop over tetrahedra):
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
+from functools import cached_property
 
 import numpy as np
 import scipy.sparse as sp
@@ -167,10 +168,10 @@ class LevelSetMesh:
     edge_kind: np.ndarray
     edge_triangle: np.ndarray
     edge_tet: np.ndarray
-    B_F: sp.csr_matrix
     n_degenerate: int
     min_area_ratio: float
     level: float
+    _corner_data: tuple | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -180,6 +181,18 @@ class LevelSetMesh:
             elif sp.issparse(val):
                 for arr in (val.data, val.indices, val.indptr):
                     arr.setflags(write=False)
+
+    @cached_property
+    def B_F(self) -> sp.csr_matrix:
+        """:math:`B_\\mathcal{F}` (see the class docstring), assembled on first access:
+        only the edge extrapolator of the implicit decomposition reads it, and its assembly
+        was half of :func:`marching_tets` (the inputs it needs are kept, private copies)."""
+        if self._corner_data is None:
+            raise ValueError("this LevelSetMesh was made without the data of B_F")
+        B = _corner_interpolator(*self._corner_data)
+        for arr in (B.data, B.indices, B.indptr):
+            arr.setflags(write=False)
+        return B
 
     @property
     def n_vertices(self) -> int:
@@ -327,8 +340,9 @@ def marching_tets(V, T, values, level=0.0) -> LevelSetMesh:
     k4 = edge_kind[pe] == 4
     edge_tet[pe[k4]] = pt[k4]
 
-    B_F = _corner_interpolator(Tc, vertex_edge, t, edges0, edge_kind, edge_triangle, pe, pt,
-                               count, k)
+    # B_F is assembled on first access from these (Tc copied: the caller may change T)
+    corner_data = (Tc.copy(), vertex_edge, t, edges0, edge_kind, edge_triangle, pe, pt, count,
+                   k)
 
     areas = triangle_areas(V0, F0)
     mean = float(areas.mean())
@@ -339,8 +353,9 @@ def marching_tets(V, T, values, level=0.0) -> LevelSetMesh:
 
     return LevelSetMesh(V0=V0, F0=F0, B_V=B_V, vertex_edge=vertex_edge, vertex_t=t,
                         face_tet=face_tet, edges0=edges0, edge_kind=edge_kind,
-                        edge_triangle=edge_triangle, edge_tet=edge_tet, B_F=B_F,
-                        n_degenerate=n_deg, min_area_ratio=ratio, level=lev)
+                        edge_triangle=edge_triangle, edge_tet=edge_tet,
+                        n_degenerate=n_deg, min_area_ratio=ratio, level=lev,
+                        _corner_data=corner_data)
 
 
 def _crossing_parameter(fa, fb, lev, vals):

@@ -448,3 +448,21 @@ def test_random_values_properties(seed, level):
     g = tet_gradients(V, T, phi)[ls.face_tet]
     big = np.linalg.norm(n, axis=1) > 1e-9 * np.linalg.norm(n, axis=1).max()
     assert (np.einsum("ij,ij->i", n, g)[big] > 0).all()
+
+
+def test_corner_interpolator_is_lazy_and_independent_of_later_changes_to_T():
+    """B_F is assembled on first access (it is half the cost of marching tets and only the
+    edge extrapolator reads it) from private copies: changing the caller's T afterwards
+    does not change it; the result is read-only and its rows sum to 1."""
+    V, T = kuhn_grid((7, 7, 7), (-1, -1, -1), (1, 1, 1))
+    vals = np.linalg.norm(V, axis=1) - 0.55
+    T = np.array(T)
+    ref = marching_tets(V, T, vals).B_F.toarray()
+    ls = marching_tets(V, T, vals)
+    assert "B_F" not in ls.__dict__                       # not assembled yet
+    T[:] = T[::-1]                                        # the caller reuses its array
+    B = ls.B_F
+    assert np.array_equal(B.toarray(), ref)
+    assert ls.B_F is B                                    # assembled once
+    assert not B.data.flags.writeable and not B.indices.flags.writeable
+    assert np.allclose(np.asarray(B.sum(axis=1)).ravel(), 1.0)
