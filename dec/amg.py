@@ -111,8 +111,8 @@ def _csr_nbytes(M) -> int:
 
 
 def _dots(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
-    """Column dot products of two ``(n, k)`` blocks (einsum: no BLAS threads)."""
-    return np.einsum("ij,ij->j", X, Y)
+    """Row dot products of two C-contiguous ``(k, n)`` blocks (einsum: no BLAS threads)."""
+    return np.einsum("ij,ij->i", X, Y)
 
 
 @register_backend("amg", kind="spd", priority=50, available=lambda: importable("pyamg"))
@@ -200,6 +200,14 @@ class AMGFactor(BaseFactor):
         except RuntimeError as exc:                # SuperLU: singular coarsest level
             raise SolverError(f"AMG hierarchy could not be built ({exc}): A is singular? "
                               "pin its kernel (dec.solvers.SingularSPDSolver)") from exc
+        # pyamg keeps the coarse levels as BSR with 1 x 1 blocks: its BSR Gauss-Seidel and
+        # products were measured 1.5-2x slower per entry than the CSR ones (L_E, 6e5 unknowns:
+        # levels 1-2 took 3x the time of level 0), so every level is made CSR once
+        for lvl in self._ml.levels:
+            for name in ("A", "P", "R"):
+                M = getattr(lvl, name, None)
+                if M is not None and sp.issparse(M) and M.format != "csr":
+                    setattr(lvl, name, M.tocsr())
         # pyamg's own cycle without its residual bookkeeping (two extra products with A per
         # preconditioner application in MultilevelSolver.solve); fall back on the public
         # preconditioner if a later pyamg renames it
@@ -210,41 +218,48 @@ class AMGFactor(BaseFactor):
         self.setup_time = time.perf_counter() - t0
 
     def _apply_preconditioner(self, R: np.ndarray) -> np.ndarray:
-        """One symmetric V-cycle per column of ``R`` (``(n, k)``), from a zero guess."""
+        """One symmetric V-cycle per row of ``R`` (``(k, n)``: one right-hand side per
+        contiguous row), from a zero guess."""
         Z = np.empty_like(R)
-        for j in range(R.shape[1]):                # columns: a handful, each a full V-cycle
-            b = np.ascontiguousarray(R[:, j])
+        for j in range(len(R)):                    # a handful of rows, each a full V-cycle
             if self.levels == 1:
-                Z[:, j] = self._ml.coarse_solver(self._A, b)
+                Z[j] = self._ml.coarse_solver(self._A, R[j])
             elif self._cycle is not None:
-                x = np.zeros_like(b)
-                self._cycle(0, x, b, "V", 1)
-                Z[:, j] = x
+                Z[j] = 0.0
+                self._cycle(0, Z[j], R[j], "V", 1)
             else:
-                Z[:, j] = self._precond @ b
+                Z[j] = self._precond @ R[j]
         return Z
+
+    def _product(self, P: np.ndarray) -> np.ndarray:
+        """``(A P^T)^T`` for a ``(k, n)`` block (``A`` symmetric), C-contiguous."""
+        if len(P) == 1:
+            return (self._A @ P[0])[None, :]
+        return np.ascontiguousarray((self._A @ P.T).T)
 
     def _solve(self, B: np.ndarray) -> np.ndarray:
         r"""Preconditioned CG on every column at once.
 
         Per iteration: :math:`\alpha = r^T z / p^T A p`, :math:`x \leftarrow x + \alpha p`,
         :math:`r \leftarrow r - \alpha A p`, :math:`z = M r` (one V-cycle),
-        :math:`\beta = r^T z / r_{old}^T z_{old}`, :math:`p \leftarrow z + \beta p`, per column.
+        :math:`\beta = r^T z / r_{old}^T z_{old}`, :math:`p \leftarrow z + \beta p`, per column
+        (the block is held transposed, one contiguous row per column, so that the dot products
+        and the V-cycles read contiguous memory).
         When a column's recursive residual reaches ``rtol`` its true residual is computed; the
         column is done if that is at most :data:`dec.solvers.CONVERGENCE_SLACK` ``* rtol``
         (the recursive residual drifts from the true one by a small factor, as in
         :func:`dec.solvers.cg`), else CG restarts on it from the current iterate."""
-        A, rtol = self._A, self.rtol
+        rtol = self.rtol
         vector = B.ndim == 1
-        B2 = B.reshape(len(B), -1)
-        k = B2.shape[1]
-        X = np.zeros_like(B2)
-        nb = np.sqrt(_dots(B2, B2))
+        BT = np.ascontiguousarray(B.reshape(len(B), -1).T)      # (k, n)
+        k = len(BT)
+        XT = np.zeros_like(BT)
+        nb = np.sqrt(_dots(BT, BT))
         its = np.zeros(k, dtype=np.int64)
         res = np.zeros(k)
         restarts = np.zeros(k, dtype=np.int64)
         cols = np.nonzero(nb > 0)[0]               # active columns (a zero b gives x = 0)
-        Xa, R = X[:, cols], B2[:, cols].copy()
+        Xa, R = XT[cols], BT[cols]                 # copies (fancy indexing)
         Z = self._apply_preconditioner(R)
         P = Z.copy()
         rz = _dots(R, Z)
@@ -258,27 +273,27 @@ class AMGFactor(BaseFactor):
                     f"{rel[worst]:.3e} of column {int(cols[worst])} (asked {rtol:.1e}); raise "
                     "maxiter or use a direct backend", iterations=it, residual=float(rel[worst]))
             it += 1
-            AP = A @ P
+            AP = self._product(P)
             pap = _dots(P, AP)
             if not np.all(pap > 0):
                 raise SolverError("AMG-CG broke down (p^T A p <= 0): A is not positive "
                                   "definite on the right-hand side's Krylov space",
                                   iterations=it, residual=None)
-            alpha = rz / pap
-            Xa += P * alpha
-            R -= AP * alpha
+            alpha = (rz / pap)[:, None]
+            Xa += alpha * P
+            R -= alpha * AP
             rel = np.sqrt(_dots(R, R)) / nb[cols]
             restart = np.zeros(cols.size, dtype=bool)
             hit = np.nonzero(rel <= rtol)[0]
             if hit.size:
-                T = B2[:, cols[hit]] - A @ Xa[:, hit]   # true residuals of the candidates
+                T = BT[cols[hit]] - self._product(Xa[hit])   # true residuals of candidates
                 true = np.sqrt(_dots(T, T)) / nb[cols[hit]]
                 ok = true <= CONVERGENCE_SLACK * rtol
                 done = hit[ok]
-                X[:, cols[done]] = Xa[:, done]
+                XT[cols[done]] = Xa[done]
                 its[cols[done]] = it
                 res[cols[done]] = true[ok]
-                R[:, hit[~ok]] = T[:, ~ok]              # drifted: restart from the iterate
+                R[hit[~ok]] = T[~ok]                      # drifted: restart from the iterate
                 restart[hit[~ok]] = True
                 restarts[cols[hit[~ok]]] += 1
                 if restarts.max() > AMG_MAX_RESTARTS:
@@ -293,20 +308,20 @@ class AMGFactor(BaseFactor):
                 keep = np.ones(cols.size, dtype=bool)
                 keep[done] = False
                 if not keep.all():
-                    cols, Xa, R, P = cols[keep], Xa[:, keep], R[:, keep], P[:, keep]
+                    cols, Xa, R, P = cols[keep], Xa[keep], R[keep], P[keep]
                     rz, restart = rz[keep], restart[keep]
                 if not cols.size:
                     break
             Z = self._apply_preconditioner(R)
             rz_new = _dots(R, Z)
-            beta = np.where(restart, 0.0, rz_new / rz)
-            P = Z + P * beta
+            beta = np.where(restart, 0.0, rz_new / rz)[:, None]
+            P = Z + beta * P
             rz = rz_new
         self.last_column_iterations, self.last_column_residuals = its, res
         self.last_iterations = int(its.max()) if k else 0
         self.last_residual = float(res.max()) if k else 0.0
         self.total_iterations += self.last_iterations
-        return X[:, 0] if vector else X
+        return XT[0] if vector else np.ascontiguousarray(XT.T)
 
     def _factor_nbytes(self) -> int:
         """Matrices of every level (``A``, ``P``, ``R``) plus the coarsest factor."""
