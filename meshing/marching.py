@@ -47,7 +47,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from dec._validate import as_field, as_index_array, as_points, as_real
-from dec.geometry import tet_signed_volumes, triangle_areas, triangle_double_normals
+from dec.geometry import tet_signed_volumes, triangle_double_normals
 
 __all__ = ["LevelSetMesh", "marching_tets"]
 
@@ -315,7 +315,7 @@ def marching_tets(V, T, values, level=0.0) -> LevelSetMesh:
     F0, face_tet = _triangles(Vc, Ta, ca, active, eid, V0)
 
     # ---- edges of M0, their kind and their ambient simplex
-    edges0, side_edge = _unique_edges(F0, n0)
+    edges0, pe, pt = _edges_and_incidences(F0, n0, face_tet)
     e0 = len(edges0)
     Lu, Lw = vertex_edge[edges0[:, 0]], vertex_edge[edges0[:, 1]]
     shared = ((Lu[:, :1] == Lw) | (Lu[:, 1:] == Lw)).any(axis=1)
@@ -332,9 +332,6 @@ def marching_tets(V, T, values, level=0.0) -> LevelSetMesh:
 
     # (edge, tet) incidences: every tet containing the edge's ambient simplex has the edge as a
     # side (kind 3) or diagonal (kind 4) of its level-set polygon
-    pair = np.sort(side_edge * k + np.tile(face_tet, 3))
-    pair = pair[np.concatenate([[True], pair[1:] != pair[:-1]])]
-    pe, pt = pair // k, pair % k
     count = np.bincount(pe, minlength=e0)
     edge_tet = np.full(e0, -1, dtype=np.int64)
     k4 = edge_kind[pe] == 4
@@ -344,7 +341,13 @@ def marching_tets(V, T, values, level=0.0) -> LevelSetMesh:
     corner_data = (Tc.copy(), vertex_edge, t, edges0, edge_kind, edge_triangle, pe, pt, count,
                    k)
 
-    areas = triangle_areas(V0, F0)
+    # smallest / mean triangle area, from |(b - a) x (c - a)| written out (no validation
+    # pass over F0, which is ours)
+    d1, d2 = V0[F0[:, 1]] - V0[F0[:, 0]], V0[F0[:, 2]] - V0[F0[:, 0]]
+    areas = np.sqrt((d1[:, 1] * d2[:, 2] - d1[:, 2] * d2[:, 1]) ** 2
+                    + (d1[:, 2] * d2[:, 0] - d1[:, 0] * d2[:, 2]) ** 2
+                    + (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) ** 2)
+    del d1, d2
     mean = float(areas.mean())
     ratio = float(areas.min() / mean) if mean > 0 else 0.0
     used = np.zeros(n, dtype=bool)
@@ -400,16 +403,29 @@ def _triangles(Vc, Ta, ca, active, eid, V0):
     return F0, face_tet
 
 
-def _unique_edges(F0, n0):
-    """Sorted unique edges of F0 (lexicographic) and the edge id of each (side, triangle).
+def _edges_and_incidences(F0, n0, face_tet):
+    """Sorted unique edges of F0 (lexicographic) and the sorted unique (edge, tet)
+    incidences ``(pe, pt)`` of its triangles' sides.
 
-    ``side_edge`` has length ``3 m0``: sides (0,1), then (1,2), then (2,0) of all triangles.
+    One stable sort of the side keys does both: side ``j`` of triangle ``f`` sits at row
+    ``3 f + j``, so within one edge the sorted sides stay in triangle order, which is tet
+    order (``face_tet`` is nondecreasing); the incidences are then the runs of equal
+    (edge, tet), with no second sort of (edge, tet) keys and no inverse of ``np.unique``.
     """
-    E = np.concatenate([F0[:, [0, 1]], F0[:, [1, 2]], F0[:, [2, 0]]])
-    E.sort(axis=1)
-    ukeys, inv = np.unique(E[:, 0] * n0 + E[:, 1], return_inverse=True)
+    a, b = F0.ravel(), F0[:, [1, 2, 0]].ravel()
+    key = np.minimum(a, b) * n0 + np.maximum(a, b)
+    order = np.argsort(key, kind="stable")
+    sk = key[order]
+    new = np.empty(len(sk), dtype=bool)
+    new[:1] = True
+    np.not_equal(sk[1:], sk[:-1], out=new[1:])
+    ukeys = sk[new]
     edges0 = np.stack([ukeys // n0, ukeys % n0], axis=1)
-    return edges0, inv.reshape(-1)
+    edge = np.cumsum(new) - 1
+    tet = face_tet[order // 3]
+    keep = new.copy()
+    keep[1:] |= tet[1:] != tet[:-1]
+    return edges0, edge[keep], tet[keep]
 
 
 def _corner_interpolator(Tc, vertex_edge, t, edges0, edge_kind, edge_triangle, pe, pt, count,
