@@ -323,12 +323,15 @@ def test_report_fails_when_parts_are_not_orthogonal(monkeypatch):
     assert rep.certificate.passed and not rep.orthogonal and not rep.passed
 
 
-def test_unreferenced_vertices_give_a_clear_error():
+def test_unreferenced_vertices_are_dropped_and_bad_inputs_refused():
     V, F = P.torus()
-    for Vx, Fx in ((np.vstack([V, [[9.0, 9, 9]]]), F),              # trailing row
-                   (np.vstack([[[9.0, 9, 9]], V]), F + 1)):         # leading row
-        with pytest.raises(ValueError, match="unreferenced vertex"):
-            Decomposer(Vx, Fx)
+    for Vx, Fx, rows in ((np.vstack([V, [[9.0, 9, 9]]]), F, np.arange(len(V))),  # trailing
+                         (np.vstack([[[9.0, 9, 9]], V]), F + 1,                  # leading
+                          np.arange(1, len(V) + 1))):
+        dcp = Decomposer(Vx, Fx)
+        assert dcp.unreferenced_vertices == 1
+        np.testing.assert_array_equal(dcp.vertex_rows, rows)
+        np.testing.assert_array_equal(dcp.V, V)
     with pytest.raises(ValueError, match="real"):
         Decomposer(V, F, inner_product=np.ones(len(F)) * (1 + 1j))
     with pytest.raises(ValueError, match="empty"):
