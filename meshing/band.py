@@ -150,6 +150,14 @@ def _row_keys(S: np.ndarray, n: int) -> np.ndarray:
     return key
 
 
+def _sort3(F: np.ndarray) -> np.ndarray:
+    """Rows of an ``(m, 3)`` integer array sorted, by min/max (same as ``np.sort(F, 1)``)."""
+    a, b, c = F[:, 0], F[:, 1], F[:, 2]
+    lo = np.minimum(np.minimum(a, b), c)
+    hi = np.maximum(np.maximum(a, b), c)
+    return np.stack([lo, a + b + c - lo - hi, hi], axis=1)
+
+
 def _tet_counts(T: np.ndarray) -> tuple[tuple[int, int, int, int], np.ndarray]:
     """Simplex counts of the closure of T and its boundary triangles (induced orientation).
 
@@ -160,15 +168,17 @@ def _tet_counts(T: np.ndarray) -> tuple[tuple[int, int, int, int], np.ndarray]:
     mark = np.zeros(n, dtype=bool)
     mark[T.ravel()] = True
     nv = int(np.count_nonzero(mark))
-    E = np.sort(np.stack([T[:, [0, 0, 0, 1, 1, 2]], T[:, [1, 2, 3, 2, 3, 3]]], axis=2)
-                .reshape(-1, 2), axis=1)
+    # rows sorted by min/max (a sort along a short axis is several times slower)
+    ea, eb = T[:, [0, 0, 0, 1, 1, 2]].ravel(), T[:, [1, 2, 3, 2, 3, 3]].ravel()
+    E = np.stack([np.minimum(ea, eb), np.maximum(ea, eb)], axis=1)
+    del ea, eb
     ek = _row_keys(E, n)
     ne = _sorted_unique_count(ek) if ek is not None else len(np.unique(E, axis=0))
     loc = np.array([[1, 2, 3], [0, 3, 2], [0, 1, 3], [0, 2, 1]])
     Fo = T[:, loc].reshape(-1, 3)
-    fk = _row_keys(np.sort(Fo, axis=1), n)
+    fk = _row_keys(_sort3(Fo), n)
     if fk is None:                                        # pragma: no cover - huge meshes
-        _, fk = np.unique(np.sort(Fo, axis=1), axis=0, return_inverse=True)
+        _, fk = np.unique(_sort3(Fo), axis=0, return_inverse=True)
         fk = fk.reshape(-1)
     order = np.argsort(fk, kind="stable")
     sk = fk[order]
@@ -201,17 +211,22 @@ def _closed_surface_fast(F: np.ndarray) -> tuple[bool, int, int]:
     nv = int(np.count_nonzero(mark))
     a = F.ravel()                                          # corner 3 f + i sits at vertex a
     b = F[:, [1, 2, 0]].ravel()                            # half-edge a -> b in face f
-    key = a * n + b
-    order = np.argsort(key)
-    sk = key[order]
-    if np.any(sk[1:] == sk[:-1]):
+    # each directed edge once and its reverse once <=> every undirected edge key occurs
+    # exactly twice, in opposite directions; then the twins are neighbours in the sorted
+    # order (one sort, no search)
+    if (3 * m) % 2:
         return False, 0, 0
-    twin_key = b * n + a
-    pos = np.searchsorted(sk, twin_key)
-    pos = np.minimum(pos, len(sk) - 1)
-    if not np.all(sk[pos] == twin_key):
+    ukey = np.minimum(a, b) * n + np.maximum(a, b)
+    order = np.argsort(ukey)
+    su = ukey[order]
+    if not (np.array_equal(su[0::2], su[1::2]) and np.all(su[1:-1:2] != su[2::2])):
         return False, 0, 0
-    twin = order[pos]                                      # half-edge b -> a, corner at b
+    fwd = (a < b)[order]
+    if np.any(fwd[0::2] == fwd[1::2]):
+        return False, 0, 0
+    twin = np.empty(3 * m, dtype=np.int64)                 # half-edge b -> a, corner at b
+    twin[order[0::2]] = order[1::2]
+    twin[order[1::2]] = order[0::2]
     # the corner at a in the twin's face: the twin starts at b, its next corner is at a
     face_t = twin // 3
     corner_a_in_twin = 3 * face_t + (twin % 3 + 1) % 3

@@ -5,9 +5,9 @@ labels) and then the band with its level-set mesh. Peak memory, measured with ``
 on the torus and the wireframe at resolutions 64, 128 and 256 (1.2e5 to 1.7e7 grid vertices,
 3.6e4 to 1.3e6 band tets), fits
 
-    peak = 18.0 B x grid vertices + 1964 B x band tets
+    peak = 18.0 B x grid vertices + 985 B x band tets
 
-to within 0.3 %; :data:`GRID_BYTES` and :data:`TET_BYTES` round that up by about 10 %. The
+to within 0.1 % (1964 B per tet before the level-set mesh's ``B_F`` was made lazy); :data:`GRID_BYTES` and :data:`TET_BYTES` round that up by about 10 %. The
 number of band tets is extrapolated from a coarse probe band: it grows as ``resolution^2``
 for a band of crossing tets (or rings of tets, whose width scales with the cube size) and as
 ``resolution^3`` for a ``width`` given in units of phi (a band of fixed thickness).
@@ -22,7 +22,7 @@ __all__ = ["GRID_BYTES", "TET_BYTES", "MemoryBudgetError", "available_memory",
            "format_bytes", "parse_size"]
 
 GRID_BYTES = 20.0
-TET_BYTES = 2200.0
+TET_BYTES = 1100.0
 
 
 class MemoryBudgetError(ValueError):
