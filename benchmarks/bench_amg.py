@@ -27,6 +27,8 @@ import time
 
 #: Parts and potentials compared between the backends.
 PARTS = ("curl_free", "div_free", "harmonic", "f", "g")
+STAGES = ("operators", "factor_L_V", "factor_L_E", "topology", "harmonic_basis", "first_field",
+          "further_field")
 
 
 def _memory_gb() -> tuple[float, float]:
@@ -65,6 +67,7 @@ def run_case(faces: int, backend: str, out_path: str) -> dict:
         rss, hwm = _memory_gb()
         row["stages"][name] = {"s": round(time.perf_counter() - t, 2), "rss_GB": round(rss, 2),
                                "peak_GB": round(hwm, 2)}
+        print(f"{name}: {row['stages'][name]}", file=sys.stderr, flush=True)
         return out
 
     dcp = Decomposer(V, F, backend=None if backend == "direct" else backend)
@@ -123,8 +126,16 @@ def main() -> None:
     ap.add_argument("--faces", type=float, nargs="+", default=[1e6])
     ap.add_argument("--direct-max", type=float, default=1e6)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--memory-limit", type=float, default=None, metavar="GB",
+                    help="address-space limit of each case (RLIMIT_AS): a MemoryError row "
+                         "instead of the machine's OOM killer")
     ap.add_argument("--case", nargs=3, metavar=("FACES", "BACKEND", "OUT"), help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.case and args.memory_limit:
+        import resource
+
+        limit = int(args.memory_limit * 1e9)
+        resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     if args.case:
         print(json.dumps(run_case(int(float(args.case[0])), args.case[1], args.case[2])))
         return
@@ -135,11 +146,16 @@ def main() -> None:
         paths = {}
         for backend in (["direct"] if faces <= args.direct_max else []) + ["amg"]:
             path = os.path.join(tempfile.gettempdir(), f"dec_bench_amg_{backend}_{int(faces)}.npz")
-            out = subprocess.run([sys.executable, __file__, "--case", str(int(faces)), backend,
-                                  path], capture_output=True, text=True, env=env)
+            cmd = [sys.executable, __file__, "--case", str(int(faces)), backend, path]
+            if args.memory_limit:
+                cmd += ["--memory-limit", str(args.memory_limit)]
+            out = subprocess.run(cmd, capture_output=True, text=True, env=env)
             if out.returncode:
+                err = out.stderr.strip().splitlines()
                 rows.append({"backend": backend, "faces": int(faces),
-                             "error": out.stderr.strip().splitlines()[-1:]})
+                             "error": [ln for ln in err if ln.startswith(tuple(STAGES))]
+                             + err[-1:]})
+                print(json.dumps(rows[-1]), flush=True)
                 continue
             row = json.loads(out.stdout.strip().splitlines()[-1])
             paths[backend] = path

@@ -35,8 +35,8 @@ Both Laplacians of the explicit decomposition are graph-Laplacian-like: :math:`L
 Laplacian on the vertices, :math:`L_E = C M^{-1} C^T` the Crouzeix-Raviart (edge-midpoint)
 stiffness matrix, a Laplacian on the edges coupling each edge with the four others of its two
 faces. Smoothed aggregation with the constant near-kernel converges on both in a number of
-iterations that grows slowly with the mesh (tori, tolerance 1e-10: L_V 20 / 31 iterations at
-10^5 / 10^6 faces, L_E 25 / 32).
+iterations that grows slowly with the mesh (see :data:`AMG_OPTIONS` and
+benchmarks/bench_amg.py).
 """
 
 from __future__ import annotations
@@ -52,6 +52,7 @@ from dec.solvers import (
     BYTES_PER_ENTRY,
     CONVERGENCE_SLACK,
     BaseFactor,
+    _check_square,
     available_backends,
     default_backend,
     importable,
@@ -63,6 +64,7 @@ __all__ = [
     "AMG_MAXITER",
     "AMG_MAX_COARSE",
     "AMG_MAX_RESTARTS",
+    "AMG_OPTIONS",
     "AMG_RTOL",
     "DIRECT_BUDGET_ENV",
     "DIRECT_BUDGET_FRACTION",
@@ -89,6 +91,20 @@ AMG_MAX_RESTARTS = 3
 AMG_MAXITER = 500
 #: Largest coarsest level of the hierarchy, factored by SuperLU.
 AMG_MAX_COARSE = 2000
+#: Keywords of ``pyamg.smoothed_aggregation_solver`` besides the coarse level: symmetric
+#: strength of connection dropping couplings below 0.05 of the geometric mean of the two
+#: diagonals, one forward Gauss-Seidel sweep before the coarse correction and one backward
+#: after (together a symmetric preconditioner, as CG needs; half the smoothing of pyamg's
+#: default symmetric sweeps, which took fewer iterations but more time). Measured at rtol
+#: 1e-12 on 1e5-2e5 faces (plain / staggered / 20-holed torus, genus-3 surface), iterations
+#: L_E 42 / 32 / 41 / 24 with pyamg's theta = 0 against 27 / 22 / 27 / 21 with 0.05, and L_V
+#: 32 / 22 / 32 / 25 against 16-18, for 10-20 % more hierarchy memory; theta = 0.2 made the
+#: coarsening stall on the plain torus (operator complexity 3.2, 277 iterations).
+AMG_OPTIONS = {
+    "strength": ("symmetric", {"theta": 0.05}),
+    "presmoother": ("gauss_seidel", {"sweep": "forward"}),
+    "postsmoother": ("gauss_seidel", {"sweep": "backward"}),
+}
 #: Entries of a direct Cholesky factor per entry of ``A`` and per ``log2 n``:
 #: ``nnz(L) ~ FILL_PER_LOG2 * nnz(A) * log2(n)``. Measured with CHOLMOD (AMD) on tori,
 #: 10^4 / 10^5 / 10^6 faces: L_V (7 entries per row) nnz(L)/n = 49 / 72 / 80, i.e. 0.57 / 0.66
@@ -171,14 +187,21 @@ class AMGFactor(BaseFactor):
         self.last_column_residuals = np.zeros(0)
         self.total_iterations = 0
         self.setup_time, self.levels, self.operator_complexity = 0.0, 0, 0.0
-        super().__init__(A)
+        # BaseFactor's checks, but CSR: a canonical CSR float64 matrix (what SingularSPDSolver
+        # passes) is shared, not copied (a copy of L_E is 0.9 GB at 1e7 faces); pyamg only
+        # reads it, and the solver must not be used after the caller changes it in place
+        A = _check_square(A, fmt="csr")
+        self.shape = (int(A.shape[0]), int(A.shape[1]))
+        self._nbytes = None
+        if self.shape[0] == 0:
+            self._nbytes = 0
+            return
+        self._factorize(A)
 
-    def _factorize(self, A: sp.csc_matrix) -> None:
+    def _factorize(self, A: sp.csr_matrix) -> None:
         import pyamg
 
         t0 = time.perf_counter()
-        # for a symmetric A the CSC arrays are those of A^T = A in CSR: no copy
-        A = A.T.tocsr()
         n = A.shape[0]
         v = np.random.default_rng(12345).standard_normal(n)
         Av, ATv = A @ v, A.T @ v
@@ -188,10 +211,8 @@ class AMGFactor(BaseFactor):
         self._A = A
         try:
             self._ml = pyamg.smoothed_aggregation_solver(
-                A, symmetry="hermitian", strength="symmetric",
-                presmoother=("gauss_seidel", {"sweep": "forward"}),
-                postsmoother=("gauss_seidel", {"sweep": "backward"}),
-                max_coarse=AMG_MAX_COARSE, max_levels=25, coarse_solver="splu")
+                A, symmetry="hermitian", max_coarse=AMG_MAX_COARSE, max_levels=25,
+                coarse_solver="splu", **AMG_OPTIONS)
             if len(self._ml.levels) == 1:          # n <= max_coarse: one exact solve
                 self._ml.coarse_solver(A, np.zeros(n))
             else:
@@ -203,11 +224,15 @@ class AMGFactor(BaseFactor):
         # pyamg keeps the coarse levels as BSR with 1 x 1 blocks: its BSR Gauss-Seidel and
         # products were measured 1.5-2x slower per entry than the CSR ones (L_E, 6e5 unknowns:
         # levels 1-2 took 3x the time of level 0), so every level is made CSR once
+        # and the restrictions R = P^T (real symmetric A) become views of the prolongators
+        # (a CSC transpose: no second copy of every P)
         for lvl in self._ml.levels:
-            for name in ("A", "P", "R"):
+            for name in ("A", "P"):
                 M = getattr(lvl, name, None)
                 if M is not None and sp.issparse(M) and M.format != "csr":
                     setattr(lvl, name, M.tocsr())
+            if getattr(lvl, "P", None) is not None:
+                lvl.R = lvl.P.T
         # pyamg's own cycle without its residual bookkeeping (two extra products with A per
         # preconditioner application in MultilevelSolver.solve); fall back on the public
         # preconditioner if a later pyamg renames it
@@ -324,10 +349,11 @@ class AMGFactor(BaseFactor):
         return XT[0] if vector else np.ascontiguousarray(XT.T)
 
     def _factor_nbytes(self) -> int:
-        """Matrices of every level (``A``, ``P``, ``R``) plus the coarsest factor."""
+        """Matrices of every level (``A`` and ``P``; ``R`` is a view of ``P``) plus the
+        coarsest factor (the finest ``A`` is the caller's when it was shared)."""
         total = 0
         for lvl in self._ml.levels:
-            for name in ("A", "P", "R"):
+            for name in ("A", "P"):                    # R is a view of P
                 M = getattr(lvl, name, None)
                 if M is not None and sp.issparse(M):
                     total += _csr_nbytes(M)
