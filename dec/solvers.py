@@ -123,6 +123,9 @@ KINDS = ("spd", "general")
 #: float64 value and a 4-byte row index (the column pointers are ignored).
 BYTES_PER_ENTRY = 12
 
+#: Above this many right-hand sides :class:`SingularSPDSolver` checks the residual of two
+#: random combinations of the solutions instead of every column.
+RESIDUAL_COLUMNS = 4
 #: Default relative shift of :class:`PSDSolver`: ``delta = PSD_SHIFT * mean(|diag A|)``.
 PSD_SHIFT = 1e-10
 #: Default relative residual :math:`|b - A x| / |b|` that :class:`PSDSolver` must reach.
@@ -735,6 +738,12 @@ class SingularSPDSolver(_FactorMemory):
         self._mean_op = sp.csr_matrix(
             (1.0 / self._sizes[self._labels], (self._labels, np.arange(len(self._labels)))),
             shape=(self.n_blocks, len(self._labels)))
+        # fast paths for the usual case, one kernel block covering every unknown (a closed
+        # connected surface): centring is a column mean, the reduced unknowns a slice
+        self._whole = len(self._rows) == n
+        k = self._keep
+        self._keep_slice = (slice(int(k[0]), int(k[-1]) + 1) if len(k) and
+                            int(k[-1]) - int(k[0]) + 1 == len(k) else None)
         self._reduced = A[self._keep][:, self._keep].tocsr()
         self._factor = spd_factor(self._reduced, backend)
         self.backend: str = self._factor.backend
@@ -744,9 +753,13 @@ class SingularSPDSolver(_FactorMemory):
 
     def _centre(self, X: np.ndarray) -> np.ndarray:
         """``X`` minus its mean on each kernel block (other unknowns unchanged)."""
-        out = X.copy()
         if not self.n_blocks:
-            return out
+            return X.copy()
+        if self._whole:
+            if self.n_blocks == 1:
+                return X - X.mean(axis=0)
+            return X - (self._mean_op @ X)[self._labels]
+        out = X.copy()
         Xk = X[self._rows]
         out[self._rows] = Xk - (self._mean_op @ Xk)[self._labels]
         return out
@@ -759,12 +772,21 @@ class SingularSPDSolver(_FactorMemory):
         nb = float(np.linalg.norm(b))
         self.last_incompatibility = float(np.linalg.norm(b - bc)) / nb if nb > 0 else 0.0
         x = np.zeros_like(bc)
-        bk = bc[self._keep]
+        ks = self._keep if self._keep_slice is None else self._keep_slice
+        bk = bc[ks]
         xk = self._factor.solve(bk)
         # the reduced matrix is definite only if the labels name the whole kernel: a wrong
-        # kernel still "factors" by round-off and returns garbage, which the residual shows
-        nbk = np.linalg.norm(bk, axis=0)
-        r = np.linalg.norm(self._reduced @ xk - bk, axis=0)
+        # kernel still "factors" by round-off and returns garbage, which the residual shows.
+        # Many right-hand sides: the residual of two fixed random combinations of them (a
+        # wrong kernel spoils every solution, so it shows in any combination; one product
+        # instead of one per column: 2 s of a 101-column solve at 1e6 faces)
+        if xk.ndim == 2 and xk.shape[1] > RESIDUAL_COLUMNS:
+            comb = np.random.default_rng(0).standard_normal((xk.shape[1], 2))
+            bt, xt = bk @ comb, xk @ comb
+        else:
+            bt, xt = bk, xk
+        nbk = np.linalg.norm(bt, axis=0)
+        r = np.linalg.norm(self._reduced @ xt - bt, axis=0)
         res = float(np.max(r / np.where(nbk > 0, nbk, 1.0))) if r.size else 0.0
         self.last_residual = res
         if not res <= SINGULAR_RTOL:
@@ -772,7 +794,7 @@ class SingularSPDSolver(_FactorMemory):
                               f"{SINGULAR_RTOL:.0e}: the kernel of A is not the constants on "
                               "the labelled blocks (wrong labels, or a singular block)",
                               residual=res)
-        x[self._keep] = xk
+        x[ks] = xk
         return self._centre(x)
 
 

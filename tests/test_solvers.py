@@ -57,6 +57,37 @@ def test_singular_laplacian_constants_per_component(two_tori):
     assert solver.last_incompatibility > 0.1
 
 
+def test_singular_solver_fast_paths_and_block_residual_check(two_tori):
+    """One block covering every unknown (column mean, slice), several blocks, and many
+    right-hand sides (residual checked on random combinations): same solutions as column
+    by column; wrong labels (one label for two components) still raise with a block."""
+    L = graph_laplacian(two_tori)
+    ncomp, labels = two_tori.connected_components()
+    rng = np.random.default_rng(3)
+    B = L @ rng.standard_normal((L.shape[0], 9))
+    solver = SingularSPDSolver(L, labels)
+    X = solver.solve(B)
+    for j in range(9):
+        np.testing.assert_allclose(X[:, j], solver.solve(B[:, j]), rtol=0, atol=1e-12)
+    assert np.linalg.norm(L @ X - B) / np.linalg.norm(B) < 1e-12
+    for c in range(ncomp):
+        assert np.abs(X[labels == c].mean(axis=0)).max() < 1e-12
+    one = labels == 0                                   # one component: the whole-block path
+    L1 = L[one][:, one]
+    s1 = SingularSPDSolver(L1, np.zeros(int(one.sum()), dtype=int))
+    X1 = s1.solve(L1 @ rng.standard_normal((int(one.sum()), 6)))
+    assert np.abs(X1.mean(axis=0)).max() < 1e-12
+    # wrong labels (one block for two components): a right-hand side with zero total sum
+    # but not zero per component is not in the range; the garbage shows in the residual of
+    # the single and of the block path
+    wrong = SingularSPDSolver(L, np.zeros_like(labels))
+    bad = B + np.where(labels == 0, 1.0, -1.0)[:, None] * (np.abs(B).max() / np.bincount(
+        labels)[labels])[:, None]
+    for rhs in (bad[:, 0], bad):
+        with pytest.raises(SolverError, match="pinned system"):
+            wrong.solve(rhs)
+
+
 def test_spd_factor_errors():
     with pytest.raises(ValueError, match="square"):
         spd_factor(sp.eye(3, 4).tocsr())
