@@ -740,6 +740,9 @@ class HodgeDecomposer:
         blocks of ``chunk_size`` fields, besides the results. Keep in mind that each
         result holds its parts (a returned list of ``n`` results holds ``n`` of them); for
         long runs pass an iterator (``iter(stack)``) and keep what you need of each result.
+        The parts of the results of one chunk are rows of one block per part (contiguous
+        views, not copies): an array kept from one result keeps that block, i.e. the same
+        part of the chunk's other fields, alive; ``.copy()`` it if that matters.
 
         Raises ``ValueError`` (naming the field) for a field the variant refuses, and for a
         single field passed where a stack is expected.
@@ -879,9 +882,9 @@ class HodgeDecomposer:
         checks_time = time.perf_counter() - t
 
         def row(a, j):
-            # one field: a view when the block is that field alone, else a contiguous copy
-            # (a result must not keep the other fields of its chunk alive)
-            return a[0] if k == 1 else a[j].copy()
+            # one field's row of the chunk's block: a contiguous view, no copy (a copy per
+            # part and field cost about 12 ms at 1e6 faces, as much as a sparse product)
+            return a[j]
 
         out = []
         for j in range(k):
