@@ -151,6 +151,7 @@ def decompose_stack(args, V, F, stack, *, mesh_label: str, field_label: str) -> 
     chunk = getattr(args, "chunk_size", None)
     kwargs = {"boundary": args.boundary}
     t0 = time.perf_counter()
+    t_setup = None                   # on Dask the setup runs on the workers, with the fields
     if scheduler:
         from hodge import distributed as hd
 
@@ -164,18 +165,21 @@ def decompose_stack(args, V, F, stack, *, mesh_label: str, field_label: str) -> 
 
         close = None
         dcp = Decomposer(V, F, **kwargs)
-        _stage(f"decomposing {n} fields on {len(dcp.F)} faces (factors once, block solves "
-               f"of {dcp.many_chunk_size(chunk)} fields)")
+        _stage("operators, factors, harmonic basis and its certificate (once)")
+        dcp.certificate  # noqa: B018 - the setup, timed apart from the fields
+        t_setup = time.perf_counter() - t0
+        _stage(f"decomposing {n} fields on {len(dcp.F)} faces (block solves of "
+               f"{dcp.many_chunk_size(chunk)} fields)")
         results = dcp.decompose_many(iter(stack), chunk_size=chunk)
     writer = None
     out = _out_dir(args.out, "decompose", args.mesh, args.field) if args.out else None
     bar = _progress(n, sys.stderr.isatty() and not (getattr(args, "quiet", False)
                                                     or args.json))
-    rows, first, t_first = [], None, None
+    rows, first = [], None
     try:
         for i, res in enumerate(results):
             if first is None:
-                first, t_first = res.report, time.perf_counter() - t0
+                first = res.report
                 if out is not None:
                     per = sum(res.parts[k].nbytes for k in _Writer.PARTS) + res.f.nbytes \
                         + res.g.nbytes + res.parts["harmonic"].nbytes
@@ -193,9 +197,8 @@ def decompose_stack(args, V, F, stack, *, mesh_label: str, field_label: str) -> 
     total = time.perf_counter() - t0
     extra = {"mesh": mesh_label, "field": field_label,
              "scheduler": scheduler or "local",
-             "stack_timings": {"first_field_s": t_first, "total_s": total,
-                               "per_further_field_s": (total - t_first) / (n - 1)
-                               if n > 1 else None}}
+             "stack_timings": {"setup_s": t_setup, "total_s": total,
+                               "per_field_s": (total - (t_setup or 0.0)) / n}}
     rep = stack_report(rows, first, extra)
     if writer is not None:
         rep["written"] = writer.written
@@ -222,9 +225,9 @@ def print_stack(title: str, rep: dict) -> bool:
         rows[f"largest {key.replace('_', ' ')}"] = f"{val:.2e}"
     rows["solver backend"] = rep["backend"]
     rows["scheduler"] = rep["scheduler"]
-    per = st["per_further_field_s"]
-    rows["time: first field / per further / total (s)"] = (
-        f"{st['first_field_s']:.3f} / {'-' if per is None else f'{per:.3f}'} / "
+    setup = st["setup_s"]
+    rows["time: setup / per field / total (s)"] = (
+        f"{'-' if setup is None else f'{setup:.3f}'} / {st['per_field_s']:.3f} / "
         f"{st['total_s']:.3f}")
     _print_table(title, rows)
     for path in rep.get("written", []):
