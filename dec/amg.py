@@ -102,6 +102,11 @@ AMG_MAX_COARSE = 2000
 #: coarsening stall on the plain torus (operator complexity 3.2, 277 iterations).
 AMG_OPTIONS = {
     "strength": ("symmetric", {"theta": 0.05}),
+    # the prolongation smoother (I - omega D^-1 A) weighted by the Gershgorin row sums
+    # (|A| 1 = 2 diag A for a Laplacian: the same 2/3 D^-1 A as pyamg's default 4/3 over the
+    # spectral radius) instead of a spectral radius estimate per level, which took 2/3 of the
+    # setup of L_E (2e5 faces: setup 1.9-2.3 s -> 1.3-1.5 s, iterations 22-27 -> 25-27)
+    "smooth": ("jacobi", {"omega": 4.0 / 3.0, "weighting": "local"}),
     "presmoother": ("gauss_seidel", {"sweep": "forward"}),
     "postsmoother": ("gauss_seidel", {"sweep": "backward"}),
 }
