@@ -838,14 +838,23 @@ class PSDSolver(_FactorMemory):
         self.last_steps = 0
         self.last_residual = 0.0
 
-    def solve(self, b, scale=None) -> np.ndarray:
+    def solve(self, b, scale=None, target: float | None = None) -> np.ndarray:
         """Solve for ``(n,)`` or ``(n, c)`` ``b``. The residual is measured relative to
         ``max(|b|, scale)``: pass as ``scale`` the size ``b`` would have without cancellation
         (e.g. ``| |G^T| |M v| |`` for ``b = G^T M v``), so that a right-hand side that is
         zero up to round-off (a field already in the kernel) is not asked for digits it does
-        not have."""
+        not have. ``target`` (default :data:`PSD_TARGET`) is the residual at which the
+        refinement stops early; between ``rtol`` and it, it goes on while a step at least
+        halves the residual (a caller that needs less than PSD_TARGET saves the last,
+        stalling step)."""
         b = _check_rhs(b, self.shape[0])
-        nb = np.linalg.norm(b, axis=0)
+        target = PSD_TARGET if target is None else float(target)
+
+        def colnorm(a):                       # column norms without a squared copy of a
+            a2 = a.reshape(len(a), -1)
+            return np.sqrt(np.einsum("ij,ij->j", a2, a2)).reshape(a.shape[1:])
+
+        nb = colnorm(b)
         if scale is not None:
             nb = np.maximum(nb, np.asarray(scale, dtype=np.float64))
         x = np.zeros_like(b)
@@ -854,13 +863,13 @@ class PSDSolver(_FactorMemory):
         prev = np.inf
         while True:
             step += 1
-            x = x + self._factor.solve(r)
-            r = b - self._A @ x
+            x += self._factor.solve(r)
+            np.subtract(b, self._A @ x, out=r)
             # relative to |b| (not a backward error against |A| |x|: x carries kernel
             # round-off amplified by 1/delta, which would make such a test lax)
-            res = float(np.max(np.linalg.norm(r, axis=0) / np.where(nb > 0, nb, 1.0)))
-            # past rtol, go on towards PSD_TARGET while a step at least halves the residual
-            if res <= PSD_TARGET or step >= self.max_steps or (
+            res = float(np.max(colnorm(r) / np.where(nb > 0, nb, 1.0)))
+            # past rtol, go on towards target while a step at least halves the residual
+            if res <= target or step >= self.max_steps or (
                     res <= self.rtol and res > 0.5 * prev):
                 break
             prev = res

@@ -113,6 +113,9 @@ EXTRA_SAMPLES, MAX_SAMPLES = 12, 400
 SAMPLE_STEP, SAMPLE_MARGIN = 8, 6
 #: Rank tolerance of the projected samples, relative to the size of the inputs.
 SAMPLE_RANK_TOL = 1e-8
+#: Relative residual at which the refinement of the sampling solves stops (below PSDSolver's
+#: rtol of 1e-12, above its round-off floor of about 2e-14 on the built-in bands).
+SAMPLE_TARGET = 1e-13
 #: Floor of the surface weights, relative to the mean level-set area per tet: a tet that the
 #: level set barely cuts (a corner within 1e-3 h of a grid vertex holds ~1e-7 of the mean
 #: area) would make the two Laplacians as ill-conditioned as its area is small (refinement
@@ -260,11 +263,13 @@ class ImplicitDecomposer(HodgeDecomposer):
         self.V, self.T, self.values = V, T, values
         k = len(T)
         sc = band.complex
-        self.normals = iop.level_set_normals(V, T, values)
+        grads = iop.tet_gradients(V, T)        # once, for the normals and G
+        self.normals = iop.level_set_normals(V, T, values, gradients=grads)
         self.ker_B_V_dim = _check_crossing_band(band, int(top["surface_betti"][0]))
         self.faces = iop.interior_faces(sc, V)
         self.mass = iop.masses(V, T, self.faces)
-        self.G = iop.gradient_3d(V, T, len(V))
+        self.G = iop.gradient_3d(V, T, len(V), gradients=grads)
+        del grads
         self.Pi = iop.projector(self.normals)
         self.G_phi = (self.Pi @ self.G).tocsr()
         self.C_phi, self.tau = iop.tangential_curl(self.faces, V, values, k)
@@ -507,15 +512,7 @@ class ImplicitDecomposer(HodgeDecomposer):
             R = np.linalg.cholesky(Q.T @ Q)
             Q = sla.blas.dtrsm(1.0, R, Q.T, lower=1, overwrite_b=1).T
             Q /= sw[:, None]
-            MTQ = self.mass["M_T"][:, None] * Q
-            DQ = self._G_T @ MTQ                          # D Q, D = G^T M_T
-            MQ = Q.T @ MTQ
-            del MTQ
-            C3Q = self.C_3 @ Q
-            wF = np.repeat(1.0 / self.mass["M_Fi"], 3)
-            QLQ = DQ.T @ (DQ / self.mass["M_V"][:, None]) + C3Q.T @ (wF[:, None] * C3Q)
-            del DQ, C3Q
-            QLQ = 0.5 * (QLQ + QLQ.T)
+            QLQ, MQ = self._rayleigh_matrices(Q)
         else:
             del blocks
             Q, QLQ = np.zeros((3 * k, 0)), np.zeros((0, 0))
@@ -531,10 +528,35 @@ class ImplicitDecomposer(HodgeDecomposer):
                 "sv_gap": float(s[d] / s[d - 1]) if 0 < d < len(s) else 0.0,
                 "LQ_diag": np.diag(QLQ).copy()}
 
-    @cached_property
-    def _G_T(self) -> sp.csr_matrix:
-        """:math:`G^T` as CSR (products with tall blocks of columns)."""
-        return self.G.T.tocsr()
+    def _rayleigh_matrices(self, Q: np.ndarray, rows: int = 1 << 18):
+        r""":math:`Q^T L_H Q` and :math:`Q^T M_T Q` from the factors of
+        :math:`L_H = D^T M_V^{-1} D + C_3^T M_{F^i}^{-1} C_3` (:math:`D = G^T M_T`), the
+        tall products taken over blocks of ``rows`` rows (at 1e6 tets :math:`C_3 Q` alone
+        is 6e6 x d: 2.6 GB for d = 54)."""
+        MT = self.mass["M_T"]
+        d = Q.shape[1]
+        MQ = np.zeros((d, d))
+        DQ = np.zeros((self.G.shape[1], d))
+        for s in range(0, len(Q), rows):
+            blk = MT[s:s + rows, None] * Q[s:s + rows]
+            MQ += Q[s:s + rows].T @ blk
+            DQ += self.G[s:s + rows].T @ blk              # D Q, D = G^T M_T
+        del blk
+        QLQ = DQ.T @ (DQ / self.mass["M_V"][:, None])
+        del DQ
+        wF = np.repeat(1.0 / self.mass["M_Fi"], 3)
+        for s in range(0, self.C_3.shape[0], rows):
+            X = self.C_3[s:s + rows] @ Q
+            QLQ += X.T @ (wF[s:s + rows, None] * X)
+        return 0.5 * (QLQ + QLQ.T), 0.5 * (MQ + MQ.T)
+
+    def _abs_adjoint(self, r) -> sp.csr_matrix:
+        """``|A^T M|`` of an operator range (the size of its right-hand sides before
+        cancellation, for the solver's residual test), made once per range."""
+        cache = self.__dict__.setdefault("_abs_adjoints", {})
+        if r.name not in cache:
+            cache[r.name] = abs(r.adjoint).tocsr()
+        return cache[r.name]
 
     def _sample_kernel(self, Z: np.ndarray) -> np.ndarray:
         r""":math:`P_H Z` for a block of columns, without temporaries per part: ``Z`` minus
@@ -545,14 +567,25 @@ class ImplicitDecomposer(HodgeDecomposer):
         the same as :meth:`project_harmonic_space` followed by the removal of the normal
         round-off, which is what the samples were made with before."""
         P = None
+        absZ = None
         for r in self.core.ranges:
             if isinstance(r, OperatorRange):
-                part = r.project(Z)[0]
+                # the range's projection A N^+ A^T M Z, with the refinement stopped at
+                # SAMPLE_TARGET (the stalling last step towards PSD_TARGET changes nothing
+                # the samples need: measured residuals 1.5e-8, 3e-12, 1.9e-14, 1.9e-14)
+                if absZ is None:
+                    absZ = np.abs(Z)
+                b = r.adjoint @ Z
+                scale = self._abs_adjoint(r) @ absZ
+                scale = np.sqrt(np.einsum("ij,ij->j", scale, scale))
+                part = r.A @ r.solver.solve(b, scale=scale, target=SAMPLE_TARGET)
+                del b
                 if P is None:
                     P = Z - part
                 else:
                     P -= part
                 del part
+        del absZ
         if P is None:                                      # pragma: no cover - no ranges
             P = Z.copy()
         P -= self._normal(P)

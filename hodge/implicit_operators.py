@@ -59,24 +59,34 @@ def tet_gradients(V: np.ndarray, T: np.ndarray) -> np.ndarray:
     return tet_p1_gradients(V, T)
 
 
-def gradient_3d(V: np.ndarray, T: np.ndarray, n_vertices: int) -> sp.csr_matrix:
-    r"""``G`` (``3|T| x |V|``): :math:`(G f)_t = \sum_{i} f_{T[t,i]} \nabla B_{i,t}`."""
-    g = tet_gradients(V, T)
+def gradient_3d(V: np.ndarray, T: np.ndarray, n_vertices: int, *,
+                gradients: np.ndarray | None = None) -> sp.csr_matrix:
+    r"""``G`` (``3|T| x |V|``): :math:`(G f)_t = \sum_{i} f_{T[t,i]} \nabla B_{i,t}`.
+
+    ``gradients``: :func:`tet_gradients` of ``(V, T)`` when the caller already has them."""
+    g = tet_gradients(V, T) if gradients is None else gradients
     k = len(T)
     data = np.ascontiguousarray(g.transpose(0, 2, 1)).reshape(-1)       # [t, c, i]
     indices = np.broadcast_to(T[:, None, :], (k, 3, 4)).reshape(-1)
     return sp.csr_matrix((data, indices, np.arange(0, 12 * k + 1, 4)), shape=(3 * k, n_vertices))
 
 
-def level_set_normals(V: np.ndarray, T: np.ndarray, values: np.ndarray) -> np.ndarray:
+def level_set_normals(V: np.ndarray, T: np.ndarray, values: np.ndarray, *,
+                      gradients: np.ndarray | None = None) -> np.ndarray:
     r"""Unit normals :math:`n_t = \nabla\phi_t / |\nabla\phi_t|` ``(k, 3)`` of the P1 interpolant.
+
+    ``gradients``: :func:`tet_gradients` of ``(V, T)`` when the caller already has them (the
+    same sum as ``dec.geometry.tet_interpolant_gradients``, bit for bit).
 
     Raises
     ------
     ValueError
         If :math:`\nabla\phi` vanishes in a tet (relative to the largest gradient).
     """
-    grad = tet_interpolant_gradients(V, T, values)
+    if gradients is None:
+        grad = tet_interpolant_gradients(V, T, values)
+    else:
+        grad = np.einsum("tic,ti->tc", gradients, np.asarray(values)[T])
     norm = np.linalg.norm(grad, axis=1)
     bad = np.nonzero(norm <= VANISH_RTOL * max(norm.max(), TINY))[0]
     if bad.size:
@@ -141,36 +151,44 @@ def interior_faces(sc: SimplicialComplex, V: np.ndarray) -> InteriorFaces:
 
 
 def _face_rows(faces: InteriorFaces, vec1: np.ndarray, vec2: np.ndarray, ncols: int):
-    """Rows ``|f| (v_{t1} . vec1 - v_{t2} . vec2)``-type matrix for one output per face."""
+    """Rows ``|f| (v_{t1} . vec1 - v_{t2} . vec2)``-type matrix for one output per face.
+
+    Written straight into CSR (6 entries per row: no COO sort)."""
     nf = len(faces)
-    rows = np.repeat(np.arange(nf), 6)
     cols = np.concatenate([3 * faces.t1[:, None] + np.arange(3),
                            3 * faces.t2[:, None] + np.arange(3)], axis=1).reshape(-1)
     vals = np.concatenate([faces.area[:, None] * vec1, -faces.area[:, None] * vec2],
                           axis=1).reshape(-1)
-    return sp.csr_matrix((vals, (rows, cols)), shape=(nf, ncols))
+    M = sp.csr_matrix((vals, cols, np.arange(0, 6 * nf + 1, 6)), shape=(nf, ncols))
+    M.has_sorted_indices = False
+    M.sort_indices()
+    return M
 
 
 def curl_3d(faces: InteriorFaces, n_tets: int) -> sp.csr_matrix:
     r"""``C_3`` (``3|F^i| x 3|T|``): :math:`(C_3 v)_f = |f| (v_1 - v_2) \times n_f` (report 2.1),
     the integral of the curl of the piecewise constant ``v`` over :math:`t_1 \cup t_2`.
 
-    Row ``3 j + c`` is component ``c`` for interior face ``j``. :math:`C_3 G = 0`.
+    Row ``3 j + c`` is component ``c`` for interior face ``j``. :math:`C_3 G = 0`. Written
+    straight into CSR, rows interleaved (6 entries per row, two of them explicit zeros).
     """
     n = faces.normal
+    nf = len(faces)
     # (w x n)_c = sum_d eps_{c d e} w_d n_e : the matrix [n]_x^T applied to w
-    cross = np.zeros((len(faces), 3, 3))
+    cross = np.zeros((nf, 3, 3))
     cross[:, 0, 1], cross[:, 0, 2] = n[:, 2], -n[:, 1]
     cross[:, 1, 0], cross[:, 1, 2] = -n[:, 2], n[:, 0]
     cross[:, 2, 0], cross[:, 2, 1] = n[:, 1], -n[:, 0]
-    blocks = []
-    for c in range(3):
-        blocks.append(_face_rows(faces, cross[:, c], cross[:, c], 3 * n_tets))
-    C = sp.vstack(blocks).tocsr()
-    # reorder rows from (component-major) to interleaved 3 j + c
-    nf = len(faces)
-    perm = (np.arange(3)[None, :] * nf + np.arange(nf)[:, None]).reshape(-1)
-    return C[perm]
+    ac = faces.area[:, None, None] * cross                   # (nf, 3 rows c, 3 columns d)
+    vals = np.concatenate([ac, -ac], axis=2).reshape(-1)     # [f, c, (t1 d | t2 d)]
+    cols = np.concatenate([3 * faces.t1[:, None] + np.arange(3),
+                           3 * faces.t2[:, None] + np.arange(3)], axis=1)
+    cols = np.broadcast_to(cols[:, None, :], (nf, 3, 6)).reshape(-1)
+    C = sp.csr_matrix((vals, cols, np.arange(0, 18 * nf + 1, 6)),
+                      shape=(3 * nf, 3 * n_tets))
+    C.has_sorted_indices = False
+    C.sort_indices()
+    return C
 
 
 def tangential_curl(faces: InteriorFaces, V: np.ndarray, values: np.ndarray,
