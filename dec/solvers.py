@@ -123,6 +123,9 @@ KINDS = ("spd", "general")
 #: float64 value and a 4-byte row index (the column pointers are ignored).
 BYTES_PER_ENTRY = 12
 
+#: Refinement steps :class:`SingularSPDSolver` may take when the first residual is above
+#: :data:`SINGULAR_RTOL`.
+SINGULAR_REFINE_STEPS = 3
 #: Above this many right-hand sides :class:`SingularSPDSolver` checks the residual of two
 #: random combinations of the solutions instead of every column.
 RESIDUAL_COLUMNS = 4
@@ -764,9 +767,13 @@ class SingularSPDSolver(_FactorMemory):
         out[self._rows] = Xk - (self._mean_op @ Xk)[self._labels]
         return out
 
-    def solve(self, b) -> np.ndarray:
+    def solve(self, b, scale=None) -> np.ndarray:
         """Minimum-norm solution (zero mean per kernel block) for ``(n,)`` or ``(n, c)``
-        ``b``."""
+        ``b``. The residual check is relative to ``max(|b|, scale)`` per column: pass as
+        ``scale`` (an array, or a callable evaluated only when the check against ``|b|``
+        fails) the size ``b`` would have without cancellation (``| |A^T| |M x| |`` for
+        ``b = A^T M x``), so that a right-hand side that is zero up to round-off (a field in
+        the kernel, such as a harmonic one) is not asked for digits it does not have."""
         b = _check_rhs(b, self.shape[0])
         bc = self._centre(b)
         nb = float(np.linalg.norm(b))
@@ -780,6 +787,7 @@ class SingularSPDSolver(_FactorMemory):
         # Many right-hand sides: the residual of two fixed random combinations of them (a
         # wrong kernel spoils every solution, so it shows in any combination; one product
         # instead of one per column: 2 s of a 101-column solve at 1e6 faces)
+        comb = None
         if xk.ndim == 2 and xk.shape[1] > RESIDUAL_COLUMNS:
             comb = np.random.default_rng(0).standard_normal((xk.shape[1], 2))
             bt, xt = bk @ comb, xk @ comb
@@ -788,6 +796,26 @@ class SingularSPDSolver(_FactorMemory):
         nbk = np.linalg.norm(bt, axis=0)
         r = np.linalg.norm(self._reduced @ xt - bt, axis=0)
         res = float(np.max(r / np.where(nbk > 0, nbk, 1.0))) if r.size else 0.0
+        if not res <= SINGULAR_RTOL and scale is not None:
+            # measured against the size b would have without cancellation (``scale`` may be
+            # a callable, evaluated only here: it costs a product with |A^T|)
+            floor = np.asarray(scale() if callable(scale) else scale, dtype=np.float64)
+            if comb is not None:
+                floor = np.abs(comb).T @ np.broadcast_to(floor, (xk.shape[1],))
+            nbk = np.maximum(nbk, floor)
+            res = float(np.max(r / np.where(nbk > 0, nbk, 1.0))) if r.size else 0.0
+        # an ill-conditioned but valid system (a mesh with a far-flung vertex: 1.02e-6) is
+        # brought down by a few steps of iterative refinement; a wrong kernel is not
+        steps = 0
+        while not res <= SINGULAR_RTOL and steps < SINGULAR_REFINE_STEPS and np.isfinite(res):
+            steps += 1
+            xn = xk + self._factor.solve(bk - self._reduced @ xk)
+            xt = xn if comb is None else xn @ comb
+            r = np.linalg.norm(self._reduced @ xt - bt, axis=0)
+            rn = float(np.max(r / np.where(nbk > 0, nbk, 1.0))) if r.size else 0.0
+            if not rn < res:                 # diverging: the factor is not accurate enough
+                break
+            xk, res = xn, rn
         self.last_residual = res
         if not res <= SINGULAR_RTOL:
             raise SolverError(f"the pinned system has relative residual {res:.2e} > "

@@ -205,8 +205,13 @@ def _out_dir(out_dir, command: str, *inputs):
 
 
 def _print_json(obj) -> None:
-    """Strict JSON (no NaN/Infinity) on stdout, nothing else."""
-    print(json.dumps(obj, allow_nan=False))
+    """Strict JSON (no NaN/Infinity) on stdout, nothing else. A report that cannot be
+    written so is our failure, not the user's: RuntimeError (exit 1)."""
+    try:
+        text = json.dumps(obj, allow_nan=False)
+    except (ValueError, TypeError) as exc:
+        raise RuntimeError(f"the report is not strict JSON: {exc}") from exc
+    print(text)
 
 
 def _certificate_rows(report) -> dict:

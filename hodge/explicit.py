@@ -48,6 +48,7 @@ import scipy.sparse as sp
 from dec import SimplicialComplex, TopologyError
 from dec import metric as dec_metric
 from dec._validate import as_field, as_index_array, as_points
+from dec.errors import SolverError
 from dec.geometry import TINY, VANISH_RTOL, triangle_areas
 from dec.projection import (
     GRAM_RANK_TOL,
@@ -67,7 +68,7 @@ __all__ = ["BOUNDARY_CONDITIONS", "INNER_PRODUCTS", "Decomposer", "Decomposition
 
 #: Relative normal component of an input field above which a warning is emitted.
 TANGENT_WARN = 1e-8
-#: A triangle is degenerate when its area is below this times the mean edge length squared.
+#: A triangle is degenerate when its area is below this times the median edge length squared.
 DEGENERATE_AREA = VANISH_RTOL
 #: Boundary conditions of surfaces with boundary (Poelke & Polthier 2016): ``"tangential"``
 #: (f free, g = 0 on boundary edges, harmonic fields tangent to the boundary) or ``"normal"``
@@ -317,7 +318,10 @@ class Decomposer(HodgeDecomposer):
         self.F.setflags(write=False)
         self.complex = sc
         areas = ops.face_areas(self._V, self.F)
-        scale = np.mean(np.linalg.norm(self._V[self.F[:, 1]] - self._V[self.F[:, 0]], axis=1))
+        # degenerate relative to the mesh's typical edge (a sliver among ordinary triangles),
+        # not to the mean edge, which one far-flung vertex can make huge
+        edge = np.linalg.norm(self._V[self.F[:, 1]] - self._V[self.F[:, 0]], axis=1)
+        scale = float(np.median(edge))
         bad = np.nonzero(areas <= DEGENERATE_AREA * scale ** 2)[0]
         if bad.size:
             raise ValueError(f"{bad.size} degenerate (zero-area) triangle(s); first is face "
@@ -404,13 +408,13 @@ class Decomposer(HodgeDecomposer):
         LE = o["L_E"] if full_e else o["L_E"][fe][:, fe]
         return [
             OperatorRange("curl_free", G, adjoint=D, normal_matrix=LV,
-                          solver=lambda N: SingularSPDSolver(N, lv, backend),
+                          solver=lambda N: _MeshSolver(N, lv, backend, self._shape_report),
                           inner=self.inner_product, potential="f", timings=self.timings,
-                          timing_key="factor_L_V"),
+                          timing_key="factor_L_V", residual_scale="lazy"),
             OperatorRange("div_free", JG, adjoint=C, normal_matrix=LE,
-                          solver=lambda N: SingularSPDSolver(N, le, backend),
+                          solver=lambda N: _MeshSolver(N, le, backend, self._shape_report),
                           inner=self.inner_product, potential="g", timings=self.timings,
-                          timing_key="factor_L_E"),
+                          timing_key="factor_L_E", residual_scale="lazy"),
         ]
 
     @cached_property
@@ -439,6 +443,14 @@ class Decomposer(HodgeDecomposer):
                           "L_V": (-2, 1), "L_E": (2, -1), "M_X": (0, 1)}[name]
         factor = self.length_scale ** length * self._weight_scale ** weight
         return op if factor == 1.0 else op * factor
+
+    def _shape_report(self) -> str:
+        """Edge-length spread of the mesh, for the error of a numerically singular solve."""
+        E = self.complex.simplices(1)
+        lengths = np.linalg.norm(self._V[E[:, 1]] - self._V[E[:, 0]], axis=1)
+        lo, hi = float(lengths.min()), float(lengths.max())
+        return (f"edge lengths span {lo * self.length_scale:.3g} .. {hi * self.length_scale:.3g}"
+                f" (ratio {hi / lo:.3g})" if lo > 0 else "zero-length edges")
 
     def _user_loop(self, loop) -> dict:
         out = dict(loop)
@@ -708,6 +720,36 @@ class Decomposer(HodgeDecomposer):
                 full[key][idx] = p
         return Decomposition({k: p.reshape(m, 3) for k, p in parts.items()}, full,
                              remainder.reshape(m, 3), report)
+
+
+class MeshConditionError(ValueError):
+    """The mesh's Laplacians are numerically singular: its shape (a far-flung vertex, needle
+    triangles) is beyond what a direct solve in float64 resolves. A user error."""
+
+
+class _MeshSolver(SingularSPDSolver):
+    """:class:`dec.solvers.SingularSPDSolver` whose numerical failures (factorisation not
+    positive definite, residual above the check) name the mesh's shape: with kernel labels
+    from the mesh's components they come from its conditioning, not from wrong labels."""
+
+    def __init__(self, A, labels, backend, shape_report) -> None:
+        self._shape_report = shape_report
+        try:
+            super().__init__(A, labels, backend)
+        except SolverError as exc:
+            raise self._error(exc) from exc
+
+    def _error(self, exc) -> MeshConditionError:
+        return MeshConditionError(
+            f"the mesh's Laplacian is numerically singular ({self._shape_report()}): its "
+            f"shape is beyond a float64 direct solve (far-flung vertices or needle "
+            f"triangles); remesh it or remove those faces [{str(exc).splitlines()[0]}]")
+
+    def solve(self, b, scale=None):
+        try:
+            return super().solve(b, scale=scale)
+        except SolverError as exc:
+            raise self._error(exc) from exc
 
 
 def _length_scale(V: np.ndarray) -> float:

@@ -187,3 +187,70 @@ def test_implicit_arguments_are_checked(torus_band, kw, pattern):
 
     with pytest.raises(ValueError, match=pattern):
         ImplicitDecomposer(torus_band, **kw)
+
+
+# ------------------------------------------------------------------ badly shaped meshes
+def _spiked_torus():
+    """The fuzz case: the 48-face torus seed with one vertex of one facet thrown out to
+    x = -56000 (its STL file welds it into a far-flung vertex)."""
+    import fuzzing
+
+    from meshing.io import read_mesh
+
+    lines = fuzzing.seed_files("stl-ascii")[2][1].split(b"\n")
+    lines[304] = b"      vertex -55981.140026835594 -0.8660254037844383 -0.4"
+    import tempfile
+    with tempfile.TemporaryDirectory() as d:
+        path = f"{d}/spike.stl"
+        with open(path, "wb") as fh:
+            fh.write(b"\n".join(lines))
+        V, F, _ = read_mesh(path)
+    return V, F
+
+
+def _stretched_cube():
+    V = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0],
+                  [0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]], dtype=float)
+    F = np.array([[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7], [0, 1, 5], [0, 5, 4],
+                  [1, 2, 6], [1, 6, 5], [2, 3, 7], [2, 7, 6], [3, 0, 4], [3, 4, 7]])
+    V[3, 1] = -2e19                      # float64 cannot resolve the unit edges next to it
+    return V, F
+
+
+@pytest.mark.parametrize("make, message", [
+    (_spiked_torus, "numerically singular.*edge lengths span"),
+    (_stretched_cube, "degenerate|numerically singular")])
+def test_badly_shaped_meshes_are_a_user_error(make, message, tmp_path):
+    """Fuzzing found these exit 1 with an internal SolverError ('pinned system has relative
+    residual 1.02e-06', 'not positive definite'); the mesh's shape is the cause, so the
+    error names it and the CLI exits 2 with one line."""
+    import warnings
+
+    from hodge import Decomposer
+
+    V, F = make()
+    with pytest.raises(ValueError, match=message), warnings.catch_warnings():
+        warnings.simplefilter("ignore")          # the constant field is not tangent
+        Decomposer(V, F).decompose(np.zeros((len(F), 3)) + [1.0, 0.0, 0.0])
+    mesh = tmp_path / "bad.obj"
+    write_mesh(mesh, V, F)
+    r = _hodge("decompose", str(mesh), "--json")
+    assert r.returncode == 2 and r.stdout == "" and len(r.stderr.splitlines()) == 1, r.stderr
+
+
+def test_ill_conditioned_but_valid_solves_are_refined():
+    """A residual slightly above the check after the first solve is brought down by
+    refinement; the solution then satisfies the system to the check."""
+    import scipy.sparse as sp
+
+    from dec.solvers import SINGULAR_RTOL, SingularSPDSolver
+
+    n = 200
+    rng = np.random.default_rng(0)
+    w = 10.0 ** rng.uniform(-7, 7, n - 1)            # path graph, weights over 14 decades
+    L = sp.diags([np.r_[w, 0] + np.r_[0, w], -w, -w], [0, 1, -1]).tocsr()
+    x = rng.standard_normal(n)
+    s = SingularSPDSolver(L, np.zeros(n, dtype=int))
+    y = s.solve(L @ x)
+    assert s.last_residual <= SINGULAR_RTOL
+    assert np.linalg.norm(L @ y - L @ x) <= SINGULAR_RTOL * np.linalg.norm(L @ x)
