@@ -513,3 +513,47 @@ def test_sparse_extrapolators_match_the_oracle_and_ignore_the_shift():
     G0 = rng.standard_normal((len(g0), 2))
     np.testing.assert_allclose(W @ dcp.extrapolate_edge(G0)[:, 1],
                                W @ dcp.extrapolate_edge(G0[:, 1]), rtol=1e-10, atol=1e-12)
+
+
+# ============================================================ sampling of ker H2 (speed)
+def test_harmonic_space_independent_of_the_sampling(default):
+    """The sampling of ker H2 (uniform draws, rounds grown by a quarter then topped up to
+    dim ker H2 + SAMPLE_MARGIN, solves stopped at SAMPLE_TARGET) is an implementation detail:
+    other seeds and another first batch give the same ker H2, the same harmonic space (1 -
+    cos < 1e-12) and the same parts to 1e-8. Measured on the default bands: 1 - cos <= 4e-16,
+    parts within 1e-10."""
+    from hodge import implicit as implicit_module
+
+    dcp, MT = default.dcp, default.MT
+    H = columns(dcp.harmonic_basis())
+    kern = dcp._kernel
+    assert kern["Q"].shape[1] == kern["dim"]
+    for kw in ({"seed": 3}, {"seed": 11, "samples": 5}):
+        other = ImplicitDecomposer(default.band, **kw)
+        assert other._kernel["dim"] == kern["dim"]
+        c = cosines(H, columns(other.harmonic_basis()), MT)
+        assert len(c) == H.shape[1] and 1 - c.min() < 1e-12
+        # the kernels themselves agree (the whole of ker H2, not only its 2g lowest modes)
+        ck = cosines(kern["Q"], other._kernel["Q"], MT)
+        assert 1 - ck.min() < 1e-10
+        res = other.decompose(default.v)
+        for part in ("curl_free", "div_free", "harmonic"):
+            ref = getattr(default.res, part)
+            assert np.abs(getattr(res, part) - ref).max() <= 1e-8 * np.abs(default.v).max()
+    # enough oversampling: the last round leaves SAMPLE_MARGIN columns beyond the kernel
+    assert implicit_module.SAMPLE_MARGIN >= 4
+
+
+def test_rayleigh_matrices_match_the_assembled_L_H(default):
+    """Q^T L_H Q and Q^T M_T Q from the factors of L_H over row blocks (no assembled L_H, no
+    6e6 x d temporary at 1e6 tets) equal the products with the assembled matrices, whatever
+    the block size."""
+    dcp = default.dcp
+    Q = dcp._kernel["Q"]
+    L = Q.T @ (dcp.L_H @ Q)
+    MQ = Q.T @ (dcp.mass["M_T"][:, None] * Q)
+    for rows in (1 << 18, 1000, 7):
+        A, B = dcp._rayleigh_matrices(Q, rows=rows)
+        assert np.abs(A - L).max() <= 1e-12 * np.abs(L).max()
+        assert np.abs(B - MQ).max() <= 1e-12 * np.abs(MQ).max()
+    assert np.allclose(np.diag(L), dcp._kernel["LQ_diag"], rtol=1e-12)
