@@ -164,17 +164,9 @@ def check_grid(values, bounds=None, *, level: float = 0.0, name: str = "values")
         raise ValueError(f"{name} has {int(bad.sum())} NaN or inf sample(s), first at index "
                          f"{i}")
     if bounds is not None:
-        try:
-            b = np.asarray(bounds, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"bounds must be a (2, 3) array of numbers [[xmin, ymin, zmin], "
-                             f"[xmax, ymax, zmax]], got {bounds!r}") from None
-        if b.shape != (2, 3):
-            raise ValueError(f"bounds must have shape (2, 3) [[xmin, ymin, zmin], [xmax, ymax, "
-                             f"zmax]], got shape {b.shape}")
-        if not np.isfinite(b).all() or np.any(b[0] >= b[1]):
-            raise ValueError(f"bounds must be finite with lower < upper componentwise, got "
-                             f"{b.tolist()}")
+        from meshing.shapes import _as_bounds
+
+        _as_bounds(bounds)                   # the same checks as the shapes' bounds
     lo, hi = float(vals.min()), float(vals.max())
     if not (hi >= level > lo):
         raise ValueError(f"the level set phi = {level:g} is not in the grid: its {vals.size} "
