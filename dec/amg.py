@@ -1,10 +1,10 @@
 r"""Algebraic-multigrid preconditioned conjugate gradients (pyamg): the ``"amg"`` backend.
 
-A direct factor of a surface Laplacian holds :math:`O(n \log n)` entries (measured below) and
-its factorisation needs more again; past a few million faces the two factors of the explicit
-decomposition no longer fit in memory. The ``"amg"`` backend trades them for a smoothed
-aggregation hierarchy (about 1.2-1.5 times the matrix) and a few tens of CG iterations per
-solve:
+A direct factor of a surface Laplacian holds :math:`O(n \log n)` entries
+(:data:`FILL_PER_LOG2`) and its factorisation needs more again; past a few million faces the
+two factors of the explicit decomposition no longer fit in memory. The ``"amg"`` backend
+trades them for a smoothed aggregation hierarchy (operator complexity 1.4-1.7: that many times
+the entries of the matrix) and a few tens of CG iterations per solve:
 
 * :class:`AMGFactor` (registered as the ``"spd"`` backend ``"amg"``, priority 50, so never the
   default): ``pyamg.smoothed_aggregation_solver`` is built once per matrix (constant
@@ -23,8 +23,9 @@ solve:
   unknown per kernel block and hands the reduced (definite) matrix to the backend, then
   centres the solution per block, so ``Decomposer(V, F, backend="amg")`` returns the same
   minimum-norm potentials as the direct path (to the CG tolerance). Pinning one unknown was
-  measured not to slow the AMG down (cotan L_V of a 10^6-face torus: 31 iterations pinned, 32
-  on the singular system with a consistent right-hand side; L_E: 32 and 34).
+  measured not to slow the AMG down (pyamg's default SA at rtol 1e-10, 10^6-face torus: L_V
+  31 iterations pinned, 32 on the singular system with a consistent right-hand side; L_E 32
+  and 34).
 
 * :func:`estimate_direct_nbytes` predicts the memory of a direct factor without computing it,
   and :func:`choose_backend` picks ``"amg"`` when that estimate exceeds a budget. The ``"spd"``
@@ -32,11 +33,11 @@ solve:
   factors what fits and iterates on the rest (budget: :func:`direct_budget`).
 
 Both Laplacians of the explicit decomposition are graph-Laplacian-like: :math:`L_V` the cotan
-Laplacian on the vertices, :math:`L_E = C M^{-1} C^T` the Crouzeix-Raviart (edge-midpoint)
-stiffness matrix, a Laplacian on the edges coupling each edge with the four others of its two
-faces. Smoothed aggregation with the constant near-kernel converges on both in a number of
-iterations that grows slowly with the mesh (see :data:`AMG_OPTIONS` and
-benchmarks/bench_amg.py).
+Laplacian on the vertices, :math:`L_E = C M^{-1} C^T` in effect a stiffness matrix of
+edge-midpoint (non-conforming) potentials, a Laplacian on the edges coupling each edge with the
+four others of its two faces (5 entries per row, constants in its kernel). Smoothed
+aggregation with the constant near-kernel converges on both in a number of iterations that
+grows slowly with the mesh (see :data:`AMG_OPTIONS` and benchmarks/bench_amg.py).
 """
 
 from __future__ import annotations
