@@ -91,8 +91,11 @@ PROBE_COUNT = 4
 #: Relative eigenvalue of the Gram matrix under which supplied columns count as dependent.
 GRAM_RANK_TOL = 1e-10
 #: Bytes of one block of fields in :meth:`HodgeDecomposer.decompose_many` (the default chunk
-#: size is this over the bytes of one field): 128 MiB, about 5 face fields at 1e6 faces.
-MANY_CHUNK_BYTES = 1 << 27
+#: size is this over the bytes of one field): 32 MiB, glibc's largest allocation served from
+#: (and returned to) the reused heap; a larger block is a fresh mapping whose first touch
+#: cost 0.1-0.6 s per 120 MB here, which made blocks of 5 fields at 1e6 faces slower per
+#: field than single fields. So: 8 fields at 1e5 faces, 1 at 1e6.
+MANY_CHUNK_BYTES = 1 << 25
 #: Most fields per block solve of :meth:`HodgeDecomposer.decompose_many` (at 1e5 faces,
 #: blocks of 4 to 32 fields measured the same time per field within the noise of a loaded
 #: machine; larger blocks only cost memory).
@@ -183,18 +186,17 @@ class InnerProduct:
             out = part if out is None else out + part
         return out
 
-    def inner_rows(self, a: np.ndarray, b: np.ndarray):
-        """``a_i^T M b_i`` for each row ``i`` of two blocks of fields as rows ``(k, n)`` (a
-        ``(k,)`` array; a number for vectors), summed over column chunks without a
-        block-sized temporary."""
+    def inner_columns(self, a: np.ndarray, b: np.ndarray):
+        """``a_j^T M b_j`` for each column ``j`` of two blocks ``(n, k)`` (a ``(k,)`` array;
+        a number for vectors), summed over row chunks without a block-sized temporary."""
         if a.ndim == 1:
             return float(a @ self.apply(b))
         if self.diagonal is None:
-            return np.einsum("kn,kn->k", a, (self.matrix @ b.T).T)
-        out = np.zeros(a.shape[0])
-        for lo in range(0, a.shape[1], ROW_CHUNK):
+            return np.einsum("ij,ij->j", a, self.matrix @ b)
+        out = np.zeros(a.shape[1])
+        for lo in range(0, len(b), ROW_CHUNK):
             hi = lo + ROW_CHUNK
-            out += np.einsum("kn,kn->k", a[:, lo:hi], b[:, lo:hi] * self.diagonal[lo:hi])
+            out += np.einsum("ij,ij->j", a[lo:hi], self.diagonal[lo:hi, None] * b[lo:hi])
         return out
 
     def norm(self, a: np.ndarray) -> float:
@@ -736,13 +738,15 @@ class HodgeDecomposer:
         fields, and ``details["batch_size"]`` is that number.
 
         ``chunk_size`` (default :meth:`many_chunk_size`: about :data:`MANY_CHUNK_BYTES` per
-        block of fields) bounds the memory: a chunk holds about ``(number of ranges + 5)``
-        blocks of ``chunk_size`` fields, besides the results. Keep in mind that each
+        block of fields, where block solves paid here) bounds the memory: a chunk holds
+        about ``(number of ranges + 5)`` blocks of ``chunk_size`` fields, besides the
+        results. Keep in mind that each
         result holds its parts (a returned list of ``n`` results holds ``n`` of them); for
         long runs pass an iterator (``iter(stack)``) and keep what you need of each result.
-        The parts of the results of one chunk are rows of one block per part (contiguous
-        views, not copies): an array kept from one result keeps that block, i.e. the same
-        part of the chunk's other fields, alive; ``.copy()`` it if that matters.
+        The parts of the results of one chunk are columns of one block per part (views,
+        strided for chunks of more than one field, not copies): an array kept from one
+        result keeps that block, i.e. the same part of the chunk's other fields, alive;
+        ``np.ascontiguousarray`` it if that matters.
 
         Raises ``ValueError`` (naming the field) for a field the variant refuses, and for a
         single field passed where a stack is expected.
@@ -808,32 +812,32 @@ class HodgeDecomposer:
         orthogonality :math:`|\langle p_a, p_b\rangle_M| / |x|_M^2`, and for
         ``harmonic_from = "remainder"`` the part of ``h`` off the certified space.
 
-        The solves take the fields as columns (``(n, k)``, what a sparse product and a
-        factor's block solve read); everything after them works on rows (``(k, n)``, one
-        transposing copy per part), so that each field's arrays are contiguous: a column
-        of an ``(n, k)`` block is copied out by reading the whole block."""
+        Everything stays in the ``(n, k)`` layout of the solves (what a sparse product and a
+        factor's block solve read and write), and each result's arrays are columns of the
+        chunk's blocks (views, strided for ``k > 1``): at 1e6 faces a transposing copy of a
+        block of 5 fields cost about 0.1 s, as much as a sparse product."""
         core = self.core
         H = self._harmonic_matrix()                     # factors and basis, made once
         cert = self.certificate
         k = len(xs)
         n = core.inner.n
-        Xr = np.stack(xs) if k > 1 else xs[0].reshape(1, n)         # fields as rows
-        X = np.ascontiguousarray(Xr.T) if k > 1 else xs[0].reshape(n, 1)
+        if k > 1:
+            X = np.empty((n, k))
+            for j, x in enumerate(xs):
+                X[:, j] = x
+        else:
+            X = xs[0].reshape(n, 1)
         with self._timed("solve"):
-            cols, pots_c = core.project_ranges(X)
+            parts, pots = core.project_ranges(X)
         self.timings["solve"] /= k
         t = time.perf_counter()
         ip = core.inner
         d = H.shape[1]
         coeffs = ip.inner(H, X) if d else np.zeros((0, k))
-        del X
-        parts = {name: _as_rows(p) for name, p in cols.items()}
-        pots = {name: _as_rows(p) for name, p in pots_c.items()}
-        del cols, pots_c
-        h_proj = _as_rows(H @ coeffs) if d else np.zeros_like(Xr)
+        h_proj = H @ coeffs if d else np.zeros_like(X)
         # x - sum of the range parts, accumulated in place (every new block of a large chunk
         # is fresh memory, whose first touch costs more than the arithmetic)
-        rest = Xr.copy()
+        rest = X.copy()
         for p in parts.values():
             rest -= p
         if self.harmonic_from == "remainder":
@@ -851,48 +855,43 @@ class HodgeDecomposer:
             # space) joins the part ``absorb``: the parts then sum to x, and the remainder's
             # size stays reported as kernel_remainder
             parts[absorb] = parts[absorb] + remainder
-        nx = np.sqrt(np.clip(ip.inner_rows(Xr, Xr), 0.0, None))
+        nx = np.sqrt(np.clip(ip.inner_columns(X, X), 0.0, None))
         den = np.where(nx > 0, nx, 1.0)
         names = list(parts)
-        ortho = {f"{a}.{b}": np.abs(ip.inner_rows(parts[a], parts[b])) / den ** 2
+        ortho = {f"{a}.{b}": np.abs(ip.inner_columns(parts[a], parts[b])) / den ** 2
                  for i, a in enumerate(names) for b in names[i + 1:]}
         off_norm = None
         if self.harmonic_from == "remainder":
             # the part of the remainder h off the certified space: h - H H^T M h
             if d:
-                off = _as_rows(H @ ip.inner(H, h.T))
+                off = H @ ip.inner(H, h)
                 np.subtract(h, off, out=off)
             else:
                 off = h
-            off_norm = np.sqrt(np.clip(ip.inner_rows(off, off), 0.0, None))
+            off_norm = np.sqrt(np.clip(ip.inner_columns(off, off), 0.0, None))
             del off
         # |x - sum of the parts| / |x|, the sum including the harmonic projection H c (for
         # "remainder" variants: with h replaced by H c, so the sum is not exact by design)
         if absorb is not None:
-            gap = Xr.copy()
+            gap = X.copy()
             for p in parts.values():
                 gap -= p
         else:
             gap = remainder
-        recon = _row_norms(gap) / np.maximum(_row_norms(Xr), TINY)
+        recon = _column_norms(gap) / np.maximum(_column_norms(X), TINY)
         del gap
-        kernel = np.sqrt(np.clip(ip.inner_rows(remainder, remainder), 0.0, None)) / den
+        kernel = np.sqrt(np.clip(ip.inner_columns(remainder, remainder), 0.0, None)) / den
         solved = [r for r in core.ranges if not isinstance(r, PointwiseRange)]
         solvers = {r.name: {"backend": r.backend, "nbytes": r.nbytes} for r in solved}
         checks_time = time.perf_counter() - t
-
-        def row(a, j):
-            # one field's row of the chunk's block: a contiguous view, no copy (a copy per
-            # part and field cost about 12 ms at 1e6 faces, as much as a sparse product)
-            return a[j]
-
         out = []
         for j in range(k):
             t = time.perf_counter()
             x = xs[j]
-            parts_j = {name: row(p, j) for name, p in parts.items()}
-            pots_j = {name: row(p, j) for name, p in pots.items()}
-            rem_j = np.zeros(n) if absorb is not None else row(remainder, j)
+            # one field's column of each block: a view, no copy
+            parts_j = {name: p[:, j] for name, p in parts.items()}
+            pots_j = {name: p[:, j] for name, p in pots.items()}
+            rem_j = np.zeros(n) if absorb is not None else remainder[:, j]
             details = dict(infos[j])
             details["harmonic_coefficients"] = coeffs[:, j].tolist()
             if off_norm is not None:
@@ -917,15 +916,7 @@ class HodgeDecomposer:
         return out
 
 
-def _row_norms(a: np.ndarray) -> np.ndarray:
-    """Euclidean norm of each row of a ``(k, n)`` block, without a block-sized temporary."""
-    return np.sqrt(np.einsum("kn,kn->k", a, a))
-
-
-def _as_rows(block: np.ndarray) -> np.ndarray:
-    """An ``(n, k)`` block of columns as ``(k, n)`` C-contiguous rows (a view for ``k = 1``)."""
-    if block.ndim == 1:
-        return block.reshape(1, -1)
-    if block.shape[1] == 1 and block.flags.c_contiguous:
-        return block.reshape(1, -1)
-    return np.ascontiguousarray(block.T)
+def _column_norms(a: np.ndarray) -> np.ndarray:
+    """Euclidean norm of each column of an ``(n, k)`` block, without a block-sized
+    temporary."""
+    return np.sqrt(np.einsum("ij,ij->j", a, a))
