@@ -719,7 +719,7 @@ class SingularSPDSolver(_FactorMemory):
     """
 
     def __init__(self, A, labels, backend: str | None = None) -> None:
-        A = _check_square(A)
+        A = _check_square(A, fmt="csr")         # a CSR input (the Laplacians) is not copied
         labels = np.asarray(labels)
         if labels.shape != (A.shape[0],):
             raise ValueError(f"labels must have shape ({A.shape[0]},), got {labels.shape}")
@@ -747,7 +747,12 @@ class SingularSPDSolver(_FactorMemory):
         k = self._keep
         self._keep_slice = (slice(int(k[0]), int(k[-1]) + 1) if len(k) and
                             int(k[-1]) - int(k[0]) + 1 == len(k) else None)
-        self._reduced = A[self._keep][:, self._keep].tocsr()
+        # one copy of the entries: a contiguous range of unknowns is cut out of the CSR matrix
+        # in one pass (A[k][:, k] of a CSC copy made four: L_E at 1e7 faces is 0.9 GB each)
+        if self._keep_slice is not None:
+            self._reduced = A[self._keep_slice, self._keep_slice].tocsr()
+        else:
+            self._reduced = A[self._keep][:, self._keep].tocsr()
         self._factor = spd_factor(self._reduced, backend)
         self.backend: str = self._factor.backend
         self.shape = A.shape

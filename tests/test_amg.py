@@ -126,7 +126,9 @@ def test_non_convergence_through_the_decomposer(monkeypatch):
     V, F = MESHES["torus"]()
     monkeypatch.setattr(A, "AMG_MAXITER", 2)
     d = hodge.Decomposer(V, F, backend="amg")
-    with pytest.raises(SolverError, match="AMG-CG did not converge"):
+    # hodge.explicit re-labels solver failures as MeshConditionError (a ValueError) carrying
+    # the solver's message; either way the AMG failure must surface, not a wrong result
+    with pytest.raises((SolverError, ValueError), match="AMG-CG did not converge"):
         d.decompose(_field(hodge.Decomposer(V, F)))
 
 
