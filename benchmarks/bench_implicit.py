@@ -1,7 +1,7 @@
 """Benchmark of the sparse implicit Helmholtz-Hodge decomposition (report Section 2).
 
-For the torus and the genus-3 tetrahedron wireframe, at about 1e3, 3e3, 1e4, 3e4, 1e5 (and 3e5
-with ``--max 3e5``) band tets: seconds per stage (``band``: :func:`meshing.tet_band` with its
+For the torus and the genus-3 tetrahedron wireframe, at about 1e3, 3e3, 1e4, 3e4, 1e5 (and 3e5,
+1e6 with ``--max 1e6``) band tets: seconds per stage (``band``: :func:`meshing.tet_band` with its
 topology check; ``ops``: the operators; ``fgrad``/``frot``: the two factorisations; ``harm``: the
 basis of ker H2 and the 2g harmonic fields; ``1st``: the first decomposition of a random field,
 without the stages above; ``2nd``: a second field, every factor reused), total, peak memory
@@ -27,7 +27,8 @@ defaults to 1100: the torus's smallest band only (the dense oracle takes about 5
 there on 2 cores); 0 skips the reference.
 
 Usage: ``python benchmarks/bench_implicit.py [--max 1e5] [--ref-max 1100]
-[--shapes torus wireframe] [--json]``
+[--shapes torus wireframe] [--demo] [--json]``. The issue-11 target line (wireframe at 1e6
+tets) needs ``--max 1e6 --shapes wireframe``.
 """
 
 from __future__ import annotations
@@ -44,11 +45,11 @@ import time
 # target tets -> (resolution, shift of the default box in cells, or None)
 CASES = {
     "torus": {1e3: (11, (0.5, 0.5, 0.0)), 3e3: (19, None), 1e4: (34, None),
-              3e4: (60, None), 1e5: (107, None), 3e5: (186, None)},
+              3e4: (60, None), 1e5: (107, None), 3e5: (186, None), 1e6: (340, None)},
     "wireframe": {3e3: (12, None), 1e4: (22, None), 3e4: (39, None), 1e5: (71, None),
-                  3e5: (122, None)},
+                  3e5: (122, None), 1e6: (223, None)},
 }
-TARGETS = (1e3, 3e3, 1e4, 3e4, 1e5, 3e5)
+TARGETS = (1e3, 3e3, 1e4, 3e4, 1e5, 3e5, 1e6)
 SEED = 1
 
 
@@ -177,6 +178,17 @@ def _sub(flag: str, shape: str, target: float) -> dict | str:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def _demo_seconds() -> float:
+    """Wall time of ``hodge demo --out DIR`` (interpreter start and imports included)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "hodge.cli", "demo", "--out", tmp],
+                       capture_output=True, text=True, check=True)
+        return time.perf_counter() - t
+
+
 def _slopes(rows: list[dict], key: str) -> tuple[float | None, float | None]:
     import numpy as np
 
@@ -207,6 +219,8 @@ def main(argv=None) -> int:
     ap.add_argument("--shapes", nargs="+", default=["torus", "wireframe"],
                     choices=sorted(CASES))
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--demo", action="store_true",
+                    help="also time the command `hodge demo` (target < 3 s)")
     ap.add_argument("--case", nargs=2, help=argparse.SUPPRESS)
     ap.add_argument("--ref-case", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -296,15 +310,22 @@ def main(argv=None) -> int:
                 last, fit = f[key]
                 print(f"{shape}: {name} ~ n^{_fmt_slope(last)} (two largest sizes), "
                       f"n^{_fmt_slope(fit)} (polyfit, sizes >= 1e4)")
-    big = [r for r in rows if r["shape"] == "wireframe" and r["tets"] >= 1e5]
+    wf = [r for r in rows if r["shape"] == "wireframe"]
+    big = [r for r in wf if r["target"] >= 1e6]
     if big:
+        # issue 11: the wireframe at 1e6 tets, all parts and the certificate, < 60 s and
+        # < 8 GB, total time growing at most like n^1.2 (polyfit over >= 4 sizes >= 1e4)
         r = big[0]
-        known = [x for x in fits["wireframe"]["total_s"] if x is not None]
-        slope = max(known) if known else None         # the worse of the two fits
-        ok = r["total_s"] < 60 and r["peak_MB"] < 4096 and (slope is None or slope <= 1.3)
-        print(f"target (wireframe >= 1e5 tets, < 60 s, < 4 GB, <= n^1.3): {r['tets']} tets, "
-              f"{r['total_s']:.1f} s, {r['peak_MB']:.0f} MB, n^{_fmt_slope(slope)} (worse "
-              f"fit): {'met' if ok else 'NOT met'}")
+        n_fit = sum(1 for x in wf if x["target"] >= 1e4)
+        slope = fits["wireframe"]["total_s"][1]
+        ok = (r["total_s"] < 60 and r["peak_MB"] < 8192 and n_fit >= 4
+              and slope is not None and slope <= 1.2)
+        print(f"target (wireframe 1e6 tets, < 60 s, < 8 GB, total <= n^1.2 fitted over >= 4 "
+              f"sizes >= 1e4): {r['tets']} tets, {r['total_s']:.1f} s, {r['peak_MB']:.0f} MB, "
+              f"n^{_fmt_slope(slope)} over {n_fit} sizes: {'met' if ok else 'NOT met'}")
+    if args.demo:
+        print(f"hodge demo (default torus band and the explicit torus, wall time of the "
+              f"command): {_demo_seconds():.2f} s (target < 3 s)")
     for note in failures:
         print(f"note: {note}")
     print(f"{os.cpu_count()} cpus, 1-min load average {load[0]:.1f} at the start, "

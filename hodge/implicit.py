@@ -497,15 +497,17 @@ class ImplicitDecomposer(HodgeDecomposer):
             C = V_[:, :d] / s[:d]
             R = np.linalg.cholesky(C.T @ gram @ C)
             C = C @ sla.solve_triangular(R, np.eye(d), lower=True).T
+            # Q = sum over the rounds Y_b C_b, by blocks of rows (no second full-size
+            # array: at 1e6 tets with d = 54 one is 1.3 GB)
             Q = np.empty((3 * k, d))
-            buf = np.empty((3 * k, d)) if len(blocks) > 1 else None
-            row = 0
-            for i, B in enumerate(blocks):               # Q = sum over the rounds Y_b C_b
-                np.matmul(B, C[row:row + B.shape[1]], out=Q if i == 0 else buf)
-                if i:
-                    Q += buf
-                row += B.shape[1]
-            del blocks, buf
+            Cb = np.split(C, np.cumsum([B.shape[1] for B in blocks])[:-1])
+            step = 1 << 16
+            for r0 in range(0, 3 * k, step):
+                out = Q[r0:r0 + step]
+                np.matmul(blocks[0][r0:r0 + step], Cb[0], out=out)
+                for B, Ci in zip(blocks[1:], Cb[1:], strict=True):
+                    out += B[r0:r0 + step] @ Ci
+            del blocks
             # and the exact one, from the Gram matrix of Q itself (one GEMM; C^T gram C
             # carries the eigenvectors' error, ~1e-12 here): Q <- Q R^-T by an in-place
             # triangular solve on the transposed view
