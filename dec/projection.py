@@ -258,9 +258,11 @@ class OperatorRange(Range):
         class), created on first use.
     potential : str, optional
         Key of the potential ``p`` in the result (``"f"``, ``"g"``).
-    residual_scale : bool
+    residual_scale : bool or "lazy"
         Pass ``scale = | |A^T M| |x| |`` to ``solve`` (for :class:`dec.solvers.PSDSolver`,
-        whose residual check needs the size of the right-hand side before cancellation).
+        whose residual check needs the size of the right-hand side before cancellation);
+        ``"lazy"``: pass a callable that computes it, for solvers that evaluate it only when
+        the check against ``|b|`` fails (:class:`dec.solvers.SingularSPDSolver`).
     """
 
     def __init__(self, name: str, A, *, solver: Callable, inner: InnerProduct,
@@ -313,6 +315,9 @@ class OperatorRange(Range):
 
     def _potential(self, x):
         b = self.adjoint @ x
+        if self.residual_scale == "lazy":      # computed by the solver only if it needs it
+            return b, self.solver.solve(b, scale=lambda: np.linalg.norm(
+                self._abs_adjoint @ np.abs(x), axis=0))
         if self.residual_scale:
             scale = np.linalg.norm(self._abs_adjoint @ np.abs(x), axis=0)
             return b, self.solver.solve(b, scale=scale)
