@@ -10,8 +10,9 @@ parts, the parent reports the relative difference of the AMG parts from the dire
 (``|x_amg - x_direct| / |x_direct|`` per part, and the largest). One BLAS thread in each
 subprocess (the machine has 2 cores shared with other work).
 
-Usage: ``python benchmarks/bench_amg.py [--faces 1e6 1e7] [--direct-max 1e6] [--json]``
-(``--direct-max``: largest size also run with the direct backend).
+Usage: ``python benchmarks/bench_amg.py [--faces 1e6 1e7] [--direct-max 1e6] [--json]
+[--memory-limit GB] [--laplacians-only]`` (``--direct-max``: largest size also run with the
+direct backend; ``--laplacians-only``: the AMG setup and solves of the two Laplacians alone).
 """
 
 from __future__ import annotations
@@ -106,6 +107,53 @@ def run_case(faces: int, backend: str, out_path: str) -> dict:
     return row
 
 
+def run_laplacians(faces: int) -> dict:
+    """The solver alone at a size whose full decomposition does not fit: the two pinned
+    Laplacians of the torus (the decomposer's operators are dropped once they are cut out),
+    the AMG setup of each, one solve with a random consistent right-hand side and one with a
+    block of 2 (the harmonic basis), time, iterations, residual, memory."""
+    import gc
+
+    import numpy as np
+
+    from dec import primitives as P
+    from dec.solvers import SingularSPDSolver
+    from hodge import Decomposer
+
+    k = max(4, int(round(math.sqrt(faces / 4))))
+    V, F = P.torus(n_major=2 * k, n_minor=k)
+    row = {"backend": "amg (Laplacians only)", "faces": len(F), "stages": {}}
+    t = time.perf_counter()
+    dcp = Decomposer(V, F, backend="amg")
+    mats = {"L_V": dcp.L_V, "L_E": dcp.L_E}
+    row["operators_s"] = round(time.perf_counter() - t, 2)
+    del dcp, V, F
+    gc.collect()
+    rng = np.random.default_rng(0)
+    for name, L in mats.items():
+        n = L.shape[0]
+        t = time.perf_counter()
+        s = SingularSPDSolver(L, np.zeros(n, dtype=np.int64), "amg")
+        setup = time.perf_counter() - t
+        out = {"unknowns": n, "setup_s": round(setup, 2)}
+        for cols in (1, 2):
+            b = rng.standard_normal((n, cols))
+            b -= b.mean(axis=0)
+            t = time.perf_counter()
+            s.solve(b[:, 0] if cols == 1 else b)
+            out[f"solve{cols}_s"] = round(time.perf_counter() - t, 2)
+            out[f"solve{cols}_iterations"] = s.last_iterations
+            out[f"solve{cols}_residual"] = s.factor.last_residual
+        out["hierarchy_GB"] = round(s.nbytes / 1e9, 3)
+        out["rss_GB"], out["peak_GB"] = (round(x, 2) for x in _memory_gb())
+        row["stages"][name] = out
+        print(f"{name}: {out}", file=sys.stderr, flush=True)
+        del s
+        gc.collect()
+    row["peak_GB"] = round(_memory_gb()[1], 2)
+    return row
+
+
 def _agreement(amg_path: str, direct_path: str) -> dict:
     import numpy as np
 
@@ -126,6 +174,9 @@ def main() -> None:
     ap.add_argument("--faces", type=float, nargs="+", default=[1e6])
     ap.add_argument("--direct-max", type=float, default=1e6)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--laplacians-only", action="store_true",
+                    help="only the AMG setup and solves of the two Laplacians (in this "
+                         "process; for sizes whose whole decomposition does not fit)")
     ap.add_argument("--memory-limit", type=float, default=None, metavar="GB",
                     help="address-space limit of each case (RLIMIT_AS): a MemoryError row "
                          "instead of the machine's OOM killer")
@@ -138,6 +189,10 @@ def main() -> None:
         resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     if args.case:
         print(json.dumps(run_case(int(float(args.case[0])), args.case[1], args.case[2])))
+        return
+    if args.laplacians_only:
+        for faces in args.faces:
+            print(json.dumps(run_laplacians(int(faces))), flush=True)
         return
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1",
                MKL_NUM_THREADS="1")
