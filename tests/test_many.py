@@ -160,6 +160,16 @@ def test_cochain_decomposer_stack():
         assert res.report.passed
 
 
+def test_primal_decomposer_stack(torus):
+    from hodge.primal import PrimalDecomposer
+
+    V, F, dcp = torus
+    pd = PrimalDecomposer(dcp, star="barycentric")
+    X = np.random.default_rng(7).standard_normal((3, dcp.complex.n_simplices(1)))
+    for x, res in zip(X, pd.decompose_many(X, chunk_size=2), strict=True):
+        assert_same(res, pd.decompose(x))
+
+
 def test_implicit_decomposer_stack():
     """The implicit decomposition's PSD solves refine the block until its worst column
     converges, so a column may get one refinement step more than alone: agreement to
