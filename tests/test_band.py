@@ -414,3 +414,27 @@ def test_a_level_set_below_the_grid_resolution():
         meshing.tet_band(f, resolution=8, bounds=box)
     with pytest.raises(TopologyError, match=r"band Betti numbers \[1, 0, 0, 0\] differ"):
         meshing.tet_band(f, resolution=8, bounds=box, snap=False)
+
+
+def test_closed_surface_check_on_broken_surfaces():
+    """The one-sort twin test (each undirected edge key exactly twice, opposite directions)
+    accepts closed oriented surfaces, also two disjoint ones, and refuses a hole, a
+    duplicated or flipped triangle, an edge shared by three triangles and two surfaces glued
+    at one vertex (a pinch); the row sort by min/max equals np.sort."""
+    from meshing.band import _closed_surface_fast, _sort3
+
+    band = meshing.tet_band(meshing.shapes.torus())
+    F = np.asarray(band.F0)
+    assert _closed_surface_fast(F) == (True, 1, 0)
+    off = F.max() + 1
+    assert _closed_surface_fast(np.vstack([F, F + off])) == (True, 2, 0)
+    assert _closed_surface_fast(F[:, ::-1]) == (True, 1, 0)
+    flipped = F.copy()
+    flipped[7] = flipped[7, ::-1]
+    pinch = np.where(F == F[0, 0], F[0, 0], F + off)
+    a, b = F[0, 0], F[0, 1]
+    three = np.vstack([F, [[a, b, off + 5]], [[b, a, off + 6]]])
+    for bad in (F[1:], np.vstack([F, F[:1]]), flipped, np.vstack([F, pinch]), three):
+        assert _closed_surface_fast(bad)[0] is False
+    R = np.random.default_rng(0).integers(0, 50, size=(200, 3))
+    assert np.array_equal(_sort3(R), np.sort(R, axis=1))
