@@ -832,6 +832,15 @@ class HodgeDecomposer:
                 X[:, j] = x
         else:
             X = xs[0].reshape(n, 1)
+        # each field in units of a power of two near its largest entry (an exact scaling,
+        # undone on the outputs): squared norms and Gram sums neither overflow (a field of
+        # 1e160 gave NaN residuals) nor underflow (one of 1e-300 gave vacuous zeros)
+        top = np.max(np.abs(X), axis=0) if n else np.zeros(k)
+        unit = np.ones(k)
+        big = (top > 0) & ((top > 2.0 ** 64) | (top < 2.0 ** -64))
+        if big.any():
+            unit[big] = 2.0 ** np.round(np.log2(top[big]))
+            X = X / unit
         with self._timed("solve"):
             parts, pots = core.project_ranges(X)
         self.timings["solve"] /= k
@@ -898,10 +907,16 @@ class HodgeDecomposer:
             pots_j = {name: p[:, j] for name, p in pots.items()}
             rem_j = np.zeros(n) if absorb is not None else remainder[:, j]
             details = dict(infos[j])
-            details["harmonic_coefficients"] = coeffs[:, j].tolist()
+            details["harmonic_coefficients"] = (coeffs[:, j] * unit[j]).tolist()
             if off_norm is not None:
                 details["harmonic_residual"] = float(off_norm[j] / den[j])
-            details.update(self._report_details(x, parts_j, parts_j["harmonic"]))
+            # relative checks of the variant on the field in its units
+            details.update(self._report_details(X[:, j], parts_j, parts_j["harmonic"]))
+            if unit[j] != 1.0:                  # back to the field's units
+                u = unit[j]
+                parts_j = {name: p * u for name, p in parts_j.items()}
+                pots_j = {name: p * u for name, p in pots_j.items()}
+                rem_j = rem_j * u
             if batch:
                 details["batch_size"] = k
             self.timings["checks"] = checks_time / k + time.perf_counter() - t

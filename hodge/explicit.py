@@ -642,8 +642,10 @@ class Decomposer(HodgeDecomposer):
         arr = as_field(v, "field", len(self.F), 3, what="face")
         n = self._face_normals
         normal = np.einsum("ij,ij->i", arr, n)
-        total = np.linalg.norm(arr)
-        rel = float(np.linalg.norm(normal) / total) if total > 0 else 0.0
+        top = float(np.abs(arr).max()) if arr.size else 0.0
+        # norms of the field in units of its largest entry (no overflow for 1e160)
+        total = np.linalg.norm(arr / top) if top > 0 else 0.0
+        rel = float(np.linalg.norm(normal / top) / total) if total > 0 else 0.0
         if rel > TANGENT_WARN:
             warnings.warn(f"field is not tangent (normal component {rel:.2e} of its norm); "
                           "projected onto the face planes", UserWarning, stacklevel=4)

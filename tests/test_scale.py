@@ -98,3 +98,45 @@ def test_unreferenced_vertices_are_dropped(reference):
                                    atol=1e-12 * np.abs(v).max())
     assert len(res.f) == len(V)
     assert res.report["unreferenced_vertices"] == 2
+
+
+@pytest.mark.parametrize("c", [1e-300, 1e-150, 1e150, 1e300])
+def test_fields_of_any_magnitude(reference, c):
+    """Parts and potentials scale with the field, and the residuals measure the same
+    round-off as for a unit field (a field of 1e-300 used to report residuals of exactly 0,
+    one of 1e160 NaN)."""
+    V, F, v, ref = reference
+    dcp = Decomposer(V, F)
+    res = dcp.decompose(v * c)
+    rep = res.report
+    assert rep["status"] == "PASS"
+    for name in ("curl_free", "div_free", "harmonic"):
+        np.testing.assert_allclose(getattr(res, name) / c, getattr(ref, name), rtol=0,
+                                   atol=1e-12 * np.abs(v).max())
+    np.testing.assert_allclose(np.array(rep["harmonic_coefficients"]) / c,
+                               ref.report["harmonic_coefficients"], rtol=1e-10)
+    for key in ("reconstruction_residual", "orthogonality_residual"):
+        assert 0 < rep[key] < 1e-12                    # measured, not vacuous
+        assert rep[key] == pytest.approx(ref.report[key], rel=0.5, abs=1e-15)
+
+
+def test_implicit_and_cochain_fields_of_any_magnitude():
+    import meshing
+    from dec import SimplicialComplex, hodge_decomposition
+    from hodge import ImplicitDecomposer
+
+    band = meshing.tet_band(meshing.shapes.torus(), resolution=20)
+    dcp = ImplicitDecomposer(band)
+    w = np.random.default_rng(2).standard_normal((len(band.T), 3))
+    a, b = dcp.decompose(w), dcp.decompose(w * 1e-300)
+    assert b.report["status"] == "PASS" and b.report["reconstruction_residual"] > 0
+    np.testing.assert_allclose(b.curl_free / 1e-300, a.curl_free, rtol=0,
+                               atol=1e-10 * np.abs(w).max())
+    V, F = P.torus(n_major=12, n_minor=6)
+    sc = SimplicialComplex(F, points=V)
+    x = np.random.default_rng(3).standard_normal(sc.n_simplices(1))
+    p, q = hodge_decomposition(sc, 1, x), hodge_decomposition(sc, 1, x * 1e250)
+    assert q.report["status"] == "PASS"
+    for name in p.parts:
+        np.testing.assert_allclose(q.parts[name] / 1e250, p.parts[name], rtol=0,
+                                   atol=1e-10 * np.abs(x).max())
