@@ -7,9 +7,10 @@ on the torus and the wireframe at resolutions 64, 128 and 256 (1.2e5 to 1.7e7 gr
 
     peak = 18.0 B x grid vertices + 985 B x band tets
 
-to within 0.1 % (1964 B per tet before the level-set mesh's ``B_F`` was made lazy); :data:`GRID_BYTES` and :data:`TET_BYTES` round that up by about 10 %. The
-number of band tets is extrapolated from a coarse probe band: it grows as ``resolution^2``
-for a band of crossing tets (or rings of tets, whose width scales with the cube size) and as
+to within 0.1 % (1964 B per tet before the level-set mesh's ``B_F`` was made lazy);
+:data:`GRID_BYTES` and :data:`TET_BYTES` round that up by about 10 %. The number of band
+tets is extrapolated from a coarse probe band: it grows as ``resolution^2`` for a band of
+crossing tets (or rings of tets, whose width scales with the cube size) and as
 ``resolution^3`` for a ``width`` given in units of phi (a band of fixed thickness).
 """
 

@@ -19,6 +19,7 @@ API_MODULES = [
     "dec.decomposition", "dec.hodgerank", "dec.files",
     "hodge", "hodge.core", "hodge.explicit", "hodge.operators", "hodge.primal", "hodge.implicit",
     "hodge.implicit_operators", "hodge.completion", "hodge.implicit_inputs",
+    "hodge.batch", "hodge.distributed",
     "meshing", "meshing.shapes", "meshing.band", "meshing.marching", "meshing.io",
     "meshing.repair", "meshing.memory",
 ]
