@@ -93,6 +93,8 @@ from hodge import implicit_operators as iop
 __all__ = ["COSINE_MIN", "COSINE_MIN_VOLUME", "RAYLEIGH_THRESHOLD", "SURFACE_FLOOR", "WEIGHTS",
            "ImplicitDecomposer", "ImplicitDecomposition", "decompose_implicit", "ker_B_V_dim"]
 
+#: Extents of the band's coordinates accepted (lengths^6 and their sums stay in float64).
+IMPLICIT_EXTENT = (1e-40, 1e40)
 #: Inner products of the implicit decomposition (``weights=``).
 WEIGHTS = ("volume", "surface")
 #: A mode of ker H2 counts as harmonic when its L_H Rayleigh quotient (against tet volumes)
@@ -241,6 +243,15 @@ class ImplicitDecomposer(HodgeDecomposer):
             raise ValueError(f"remainder must be 'curl_free' or 'separate', got {remainder!r}")
         self.remainder_part = "curl_free" if remainder == "curl_free" else None
         t0 = time.perf_counter()
+        extent = float(np.max(np.ptp(band.V, axis=0))) if len(band.V) else 0.0
+        if not IMPLICIT_EXTENT[0] <= extent <= IMPLICIT_EXTENT[1]:
+            # tet volumes are cubes of lengths and the Gram sums their squares: past this the
+            # float64 products overflow or vanish (the explicit decomposition rescales
+            # internally; the band's operators are not rescaled yet)
+            raise ValueError(f"the band's extent is {extent:.3g}; the implicit decomposition "
+                             f"needs coordinates of extent {IMPLICIT_EXTENT[0]:.0e} .. "
+                             f"{IMPLICIT_EXTENT[1]:.0e}: rescale the shape (the parts do not "
+                             "depend on the unit of length)")
         self.band = band
         top = band.check_topology()
         if top["genus"] is None:

@@ -140,3 +140,26 @@ def test_implicit_and_cochain_fields_of_any_magnitude():
     for name in p.parts:
         np.testing.assert_allclose(q.parts[name] / 1e250, p.parts[name], rtol=0,
                                    atol=1e-10 * np.abs(x).max())
+
+
+def test_implicit_band_scaled_coordinates():
+    """The implicit decomposition of a band scaled by 1e+-30 (coordinates and phi) has the
+    same parts; beyond its float64 range (extent 1e40) it refuses with a clear error."""
+    import meshing
+    from hodge import ImplicitDecomposer
+
+    band = meshing.tet_band(meshing.shapes.torus(), resolution=20)
+    w = np.random.default_rng(4).standard_normal((len(band.T), 3))
+    ref = ImplicitDecomposer(band).decompose(w)
+    for s in (1e-30, 1e30):
+        scaled = meshing.band_from_arrays(band.V * s, band.T, band.values * s, rings=0,
+                                          genus=1)
+        res = ImplicitDecomposer(scaled).decompose(w)
+        assert res.report["status"] == "PASS"
+        for name in ("normal", "curl_free", "div_free", "harmonic"):
+            np.testing.assert_allclose(getattr(res, name), getattr(ref, name), rtol=0,
+                                       atol=1e-8 * np.abs(w).max())
+    huge = meshing.band_from_arrays(band.V * 1e45, band.T, band.values * 1e45, rings=0,
+                                    genus=1)
+    with pytest.raises(ValueError, match="extent"):
+        ImplicitDecomposer(huge)
