@@ -11,8 +11,14 @@ Sub-commands:
 * ``hodge demo [--out DIR] [--json]``: the implicit decomposition on the torus level set and
   the explicit one on a built-in torus mesh.
 
-Bad input (missing file, unreadable mesh, malformed cells) exits with status 2 and a one-line
-reason on stderr, never a traceback (``--traceback`` shows it for debugging).
+Bad input (missing file, unreadable mesh, malformed cells, badly shaped meshes, estimates
+above the memory budget) exits with status 2 and a one-line reason on stderr; a failure of
+ours exits 1 with one line; never a traceback (``--traceback``, accepted anywhere, shows it).
+Usage errors print the reason and the usage, one line each. ``--json`` prints one strict JSON
+object (non-finite values as ``null``) and nothing else on stdout. Outputs are written under
+a temporary name and renamed (a symbolic link in ``--out`` is replaced, never written
+through); the outputs of a command in ``--out`` are replaced, but never one of its inputs,
+and ``hodge repair`` replaces an existing OUT only with ``--force``.
 """
 
 from __future__ import annotations
@@ -602,7 +608,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("mesh", help="mesh file (.obj .off .ply .stl .vtu .vtk .msh .mesh)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--out", metavar="DIR",
-                   help="write the mesh with its components (vtu) and a picture (png) to DIR")
+                   help="write the mesh with its components (vtu) and a picture (png) to DIR "
+                        "(outputs there are replaced; an input never is)")
     _add_quiet(p)
     p.set_defaults(func=cmd_topology)
     p = sub.add_parser("decompose", help="explicit Helmholtz-Hodge decomposition of a field "
@@ -630,7 +637,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--chunk-size", type=int, metavar="N",
                    help="fields per block solve of a stack (default: about 128 MB of fields)")
     p.add_argument("--out", metavar="DIR",
-                   help="write the parts (npz, vtu) and a picture (png) to DIR")
+                   help="write the parts (npz, vtu) and a picture (png) to DIR (outputs "
+                        "there are replaced; an input never is)")
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
     _add_quiet(p)
     p.set_defaults(func=cmd_decompose)
@@ -688,7 +696,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "naming the largest resolution that fits")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--out", metavar="DIR",
-                   help="write the parts (npz, vtu) and a picture (png) to DIR")
+                   help="write the parts (npz, vtu) and a picture (png) to DIR (outputs "
+                        "there are replaced; an input never is)")
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
     _add_quiet(p)
     p.set_defaults(func=cmd_implicit)
