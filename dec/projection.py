@@ -623,6 +623,16 @@ class ProjectionCore:
         return H, cert
 
 
+def _iteration_info(solver) -> dict:
+    """Iterations, final relative residual and tolerance of an iterative backend's last solve
+    (:class:`dec.amg.AMGFactor` behind a pinned solver); ``{}`` for direct factors."""
+    f = getattr(solver, "factor", None)
+    if f is None or not getattr(f, "iterative", False):
+        return {}
+    return {"iterations": int(f.last_iterations), "residual": float(f.last_residual),
+            "rtol": float(f.rtol)}
+
+
 # ---------------------------------------------------------------------------- base variant
 class HodgeDecomposer:
     """Base class of every decomposition: builds the core from the variant's discretisation
@@ -896,7 +906,8 @@ class HodgeDecomposer:
         del gap
         kernel = np.sqrt(np.clip(ip.inner_columns(remainder, remainder), 0.0, None)) / den
         solved = [r for r in core.ranges if not isinstance(r, PointwiseRange)]
-        solvers = {r.name: {"backend": r.backend, "nbytes": r.nbytes} for r in solved}
+        solvers = {r.name: {"backend": r.backend, "nbytes": r.nbytes,
+                            **_iteration_info(r.solver)} for r in solved}
         checks_time = time.perf_counter() - t
         out = []
         for j in range(k):

@@ -144,12 +144,14 @@ def stack_report(rows: list[dict], first_report, extra: dict) -> dict:
 def decompose_stack(args, V, F, stack, *, mesh_label: str, field_label: str) -> dict:
     """Decompose every field of ``stack`` for the command line (local block solves or Dask);
     returns the report dict (``"written"``: the npz files)."""
-    from hodge.cli import _out_dir, _stage
+    from hodge.clitools import _out_dir, _stage
 
     n = len(stack)
     scheduler = getattr(args, "scheduler", None)
     chunk = getattr(args, "chunk_size", None)
     kwargs = {"boundary": args.boundary}
+    if getattr(args, "solver", "direct") != "direct":
+        kwargs["backend"] = args.solver
     t0 = time.perf_counter()
     t_setup = None                   # on Dask the setup runs on the workers, with the fields
     if scheduler:
@@ -207,7 +209,7 @@ def decompose_stack(args, V, F, stack, *, mesh_label: str, field_label: str) -> 
 
 def print_stack(title: str, rep: dict) -> bool:
     """The table of a stack report; returns whether every field passed."""
-    from hodge.cli import _print_table
+    from hodge.clitools import _print_table
 
     n, failed = rep["fields"], rep["failed_fields"]
     st = rep["stack_timings"]
@@ -238,7 +240,7 @@ def print_stack(title: str, rep: dict) -> bool:
 def run(args, V, F, stack) -> int:
     """``hodge decompose`` on a stack: decompose, print the table or the JSON, exit status 1
     if a field failed."""
-    from hodge.cli import _print_json
+    from hodge.clitools import _print_json
 
     chunk = getattr(args, "chunk_size", None)
     if chunk is not None and chunk < 1:

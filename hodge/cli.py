@@ -24,21 +24,11 @@ and ``hodge repair`` replaces an existing OUT only with ``--force``.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import time
 
-_PROGRESS = {"on": False, "t0": 0.0}
-
-
-def _stage(message: str) -> None:
-    """Stage-by-stage progress on stderr with the elapsed time (interactive stderr or
-    HODGE_PROGRESS=1; off with --quiet or --json)."""
-    if _PROGRESS["on"]:
-        print(f"[{time.perf_counter() - _PROGRESS['t0']:7.2f} s] {message}", file=sys.stderr,
-              flush=True)
-
+from hodge.clitools import _PROGRESS, _out_dir, _print_json, _print_table, _stage
 
 TOPOLOGY_KEYS = ("vertices", "edges", "faces", "tets", "betti", "euler_characteristic",
                  "genus", "closed", "manifold", "orientable", "boundary_loops", "components")
@@ -63,17 +53,6 @@ def _print_report(title: str, rows: dict, timings: dict) -> None:
     """A decomposition report: the table of rows, then the time of each stage."""
     _print_table(title, rows)
     print("  time per stage (s): " + ", ".join(f"{k} {v:.3f}" for k, v in timings.items()))
-
-
-def _print_table(title: str, report: dict) -> None:
-    print(title)
-    width = max(len(k) for k in report)
-    for k, v in report.items():
-        if isinstance(v, bool):
-            v = "yes" if v else "no"
-        elif v is None:
-            v = "-"
-        print(f"  {k.ljust(width)}  {v}")
 
 
 def cmd_topology(args) -> int:
@@ -179,47 +158,6 @@ def _decomposition_report(res, extra: dict | None = None) -> dict:
     return rep
 
 
-_OUTPUTS = {
-    "decompose": ("decomposition.npz", "decomposition.vtu", "decomposition.png"),
-    "topology": ("topology.vtu", "topology.png"),
-    "implicit": ("implicit.npz", "implicit_band.vtu", "implicit_surface.vtu", "implicit.png"),
-}
-
-
-def _out_dir(out_dir, command: str, *inputs):
-    """The output directory of ``command``, refusing an output file that is one of the
-    inputs (the outputs of a command never overwrite an input). Existing outputs of the
-    command in it are replaced, each written under a temporary name and renamed
-    (:func:`dec.files.atomic_output`), so a symbolic link there is replaced, never written
-    through."""
-    from pathlib import Path
-
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} exists and is not a directory")
-    names = _OUTPUTS[command]
-    for src in inputs:
-        if src is None or not Path(src).exists():
-            continue
-        for name in names:
-            dst = out / name
-            if dst.exists() and os.path.samefile(dst, src):
-                raise ValueError(f"--out {out} would overwrite the input {src} ({name}); "
-                                 "choose another output directory")
-    out.mkdir(parents=True, exist_ok=True)
-    return out
-
-
-def _print_json(obj) -> None:
-    """Strict JSON (no NaN/Infinity) on stdout, nothing else. A report that cannot be
-    written so is our failure, not the user's: RuntimeError (exit 1)."""
-    try:
-        text = json.dumps(obj, allow_nan=False)
-    except (ValueError, TypeError) as exc:
-        raise RuntimeError(f"the report is not strict JSON: {exc}") from exc
-    print(text)
-
-
 def _certificate_rows(report) -> dict:
     """The certificate of a :class:`dec.projection.HodgeReport`, one row per check."""
     cert = report.certificate
@@ -237,6 +175,10 @@ def _print_result(title: str, report, mesh_rows: dict, check_rows: dict) -> bool
     """One printer for every decomposition's typed report: the mesh and topology rows of the
     variant, the inner product, the certificate, the residuals, the variant's own residual
     rows, the solver and the time of each stage. Returns the certificate's verdict."""
+    for name, s in report.solvers.items():
+        if "iterations" in s:
+            check_rows = {**check_rows, f"{name} solver iterations / residual (rtol)":
+                          f"{s['iterations']} / {s['residual']:.1e} ({s['rtol']:.0e})"}
     rows = {**mesh_rows, "inner product": report.inner_product, **_certificate_rows(report),
             "orthogonality residual": f"{report.orthogonality_residual:.2e}",
             "reconstruction residual": f"{report.reconstruction_residual:.2e}",
@@ -311,7 +253,8 @@ def cmd_decompose(args) -> int:
     elif args.scheduler:
         raise ValueError("--scheduler spreads the fields of --field FILE.npy over Dask "
                          "workers; give --field")
-    dcp = Decomposer(V, F, boundary=args.boundary)
+    dcp = Decomposer(V, F, boundary=args.boundary,
+                     backend=None if args.solver == "direct" else args.solver)
     if not args.field:
         _stage("harmonic basis (cohomology generators) for the built-in field")
         v = _make_field(dcp, args.field_kind, args.seed)
@@ -625,6 +568,12 @@ def build_parser() -> argparse.ArgumentParser:
                         "harmonic fields tangent to the boundary, f free, g = 0 on boundary "
                         "edges) or normal (harmonic fields normal to it, f = 0 on boundary "
                         "vertices, g free)")
+    p.add_argument("--solver", choices=("direct", "amg", "auto"), default="direct",
+                   help="Laplacian solver: direct sparse Cholesky (default); amg (pyamg "
+                        "AMG-preconditioned CG, relative residual 1e-12, for meshes whose "
+                        "factors do not fit in memory); auto (amg for each Laplacian whose "
+                        "estimated direct factor exceeds DEC_HODGE_DIRECT_BUDGET bytes, "
+                        "default a quarter of the RAM)")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--field", metavar="FILE.npy", help="(m, 3) face field, one row per "
                      "face, or a stack (n, m, 3) of them (block solves; one summary)")

@@ -739,6 +739,8 @@ class _MeshSolver(SingularSPDSolver):
         try:
             super().__init__(A, labels, backend)
         except SolverError as exc:
+            if getattr(getattr(self, "_factor", None), "iterative", False):
+                raise      # an iterative backend's failure is the solver's, not the mesh's
             raise self._error(exc) from exc
 
     def _error(self, exc) -> MeshConditionError:
@@ -751,6 +753,8 @@ class _MeshSolver(SingularSPDSolver):
         try:
             return super().solve(b, scale=scale)
         except SolverError as exc:
+            if getattr(getattr(self, "_factor", None), "iterative", False):
+                raise      # an iterative backend's failure is the solver's, not the mesh's
             raise self._error(exc) from exc
 
 

@@ -16,10 +16,10 @@ DOCS = ROOT / "docs"
 API_MODULES = [
     "dec", "dec.complex", "dec.cochain", "dec.metric", "dec.laplacian", "dec.cohomology",
     "dec.solvers", "dec.primitives", "dec.geometry", "dec.projection", "dec.boundary",
-    "dec.decomposition", "dec.hodgerank", "dec.files",
+    "dec.decomposition", "dec.hodgerank", "dec.files", "dec.amg",
     "hodge", "hodge.core", "hodge.explicit", "hodge.operators", "hodge.primal", "hodge.implicit",
     "hodge.implicit_operators", "hodge.completion", "hodge.implicit_inputs",
-    "hodge.batch", "hodge.distributed",
+    "hodge.batch", "hodge.distributed", "hodge.clitools",
     "meshing", "meshing.shapes", "meshing.band", "meshing.marching", "meshing.io",
     "meshing.repair", "meshing.memory",
 ]
