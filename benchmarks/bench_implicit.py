@@ -9,7 +9,9 @@ without the stages above; ``2nd``: a second field, every factor reused), total, 
 gap and orthogonality residual; and the fitted exponent of total time against tets (log-log slope
 between the two largest sizes, and ``np.polyfit`` over the sizes >= 1e4).
 
-Baseline, in the same run: the dense oracle :class:`hodge.reference.ReferenceImplicit`
+Baseline, in the same run: the dense oracle ``tests/oracle/implicit_reference.py``
+(``ReferenceImplicit``, compared with the sparse decomposer in the report's settings:
+``weights="volume", remainder="separate"``)
 (O(k^3) time, O(k^2) memory) on the sizes up to ``--ref-max`` tets, each in its own subprocess
 (so that its gigabytes do not count in the sparse row's peak): its seconds (operators, the
 curl-free and divergence-free projections and the harmonic basis), the ratio dense / sparse
@@ -143,7 +145,10 @@ def run_reference(shape: str, target: float) -> dict:
     band, res, _, _ = _band(shape, target)
     v1, _ = _fields(len(band.T))
     t = time.perf_counter()
-    dcp = ImplicitDecomposer(band)
+    # the oracle transcribes the report: its volume weights, the kernel remainder kept apart
+    # (the sparse defaults, surface weights with the remainder in the curl-free part, are
+    # other parts by design)
+    dcp = ImplicitDecomposer(band, weights="volume", remainder="separate")
     out = dcp.decompose(v1)
     sparse_s = time.perf_counter() - t
     x = v1.reshape(-1)
