@@ -907,7 +907,7 @@ class HodgeDecomposer:
         kernel = np.sqrt(np.clip(ip.inner_columns(remainder, remainder), 0.0, None)) / den
         solved = [r for r in core.ranges if not isinstance(r, PointwiseRange)]
         solvers = {r.name: {"backend": r.backend, "nbytes": r.nbytes,
-                            **_iteration_info(r.solver)} for r in solved}
+                            **_iteration_info(getattr(r, "solver", None))} for r in solved}
         checks_time = time.perf_counter() - t
         out = []
         for j in range(k):
