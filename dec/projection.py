@@ -849,7 +849,8 @@ class HodgeDecomposer:
         unit = np.ones(k)
         big = (top > 0) & ((top > 2.0 ** 64) | (top < 2.0 ** -64))
         if big.any():
-            unit[big] = 2.0 ** np.round(np.log2(top[big]))
+            # 2^(e-1) <= top < 2^e: always finite, even for top near the float64 maximum
+            unit[big] = np.ldexp(1.0, np.frexp(top[big])[1] - 1)
             X = X / unit
         with self._timed("solve"):
             parts, pots = core.project_ranges(X)
@@ -908,6 +909,10 @@ class HodgeDecomposer:
         solved = [r for r in core.ranges if not isinstance(r, PointwiseRange)]
         solvers = {r.name: {"backend": r.backend, "nbytes": r.nbytes,
                             **_iteration_info(getattr(r, "solver", None))} for r in solved}
+        # note: with the remainder absorbed (``remainder_part``) the parts sum to x by
+        # construction and reconstruction_residual is round-off only; the checks that can
+        # fail are then the orthogonality (the absorbed remainder against the other parts)
+        # and kernel_remainder (its size)
         checks_time = time.perf_counter() - t
         out = []
         for j in range(k):
@@ -941,7 +946,8 @@ class HodgeDecomposer:
                 reconstruction_residual=float(recon[j]),
                 kernel_remainder=float(kernel[j]),
                 backend=solved[0].backend if solved else None,
-                solvers=solvers, timings=dict(self.timings), certificate=cert,
+                solvers={name: dict(v) for name, v in solvers.items()},
+                timings=dict(self.timings), certificate=cert,
                 details=details)
             out.append(self._make_result(parts_j, pots_j, rem_j, report, x))
         return out

@@ -91,8 +91,16 @@ class _Writer:
 
     PARTS = ("curl_free", "div_free", "harmonic")
 
-    def __init__(self, out, V, F, n: int, per_field_bytes: int) -> None:
+    def __init__(self, out, V, F, n: int, per_field_bytes: int, inputs=()) -> None:
+        # the mesh as the decomposer uses it: rows of V that no face uses are dropped (as
+        # hodge.Decomposer does), so that f is indexed by the rows of the V written beside it
+        used = np.zeros(len(V), dtype=bool)
+        used[np.asarray(F).ravel()] = True
+        if not used.all():
+            F = (np.cumsum(used) - 1)[F]
+            V = np.asarray(V)[used]
         self.out, self.V, self.F = out, V, F
+        self.inputs = [p for p in inputs if p]
         self.group = max(1, NPZ_BYTES // max(per_field_bytes, 1))
         self.split = n > self.group
         self.buf: dict[str, list] = {}
@@ -116,8 +124,17 @@ class _Writer:
             return
         name = (f"decomposition_{self.first:05d}.npz" if self.split else "decomposition.npz")
         path = self.out / name
-        np.savez(path, V=self.V, F=self.F, first=np.int64(self.first),
-                 **{k: np.stack(v) for k, v in self.buf.items()})
+        import os
+
+        from dec.files import atomic_output
+
+        for src in self.inputs:             # never write over an input (split names too)
+            if path.exists() and os.path.exists(src) and os.path.samefile(path, src):
+                raise ValueError(f"--out {self.out} would overwrite the input {src} ({name}); "
+                                 "choose another output directory")
+        with atomic_output(path) as tmp:    # temporary name, then rename
+            np.savez(tmp, V=self.V, F=self.F, first=np.int64(self.first),
+                     **{k: np.stack(v) for k, v in self.buf.items()})
         self.written.append(str(path))
         self.buf = {}
 
@@ -185,7 +202,7 @@ def decompose_stack(args, V, F, stack, *, mesh_label: str, field_label: str) -> 
                 if out is not None:
                     per = sum(res.parts[k].nbytes for k in _Writer.PARTS) + res.f.nbytes \
                         + res.g.nbytes + res.parts["harmonic"].nbytes
-                    writer = _Writer(out, V, F, n, per)
+                    writer = _Writer(out, V, F, n, per, (args.mesh, args.field))
             rows.append(_field_summary(i, res.report))
             if writer is not None:
                 writer.add(i, stack[i], res)

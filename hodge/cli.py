@@ -584,7 +584,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="spread the fields of --field over Dask workers: a scheduler address "
                         "(tcp://host:8786) or local:N worker processes (docs/scaling.md)")
     p.add_argument("--chunk-size", type=int, metavar="N",
-                   help="fields per block solve of a stack (default: about 128 MB of fields)")
+                   help="fields per block solve of a stack (default: about 32 MiB of fields, "
+                        "at most 8)")
     p.add_argument("--out", metavar="DIR",
                    help="write the parts (npz, vtu) and a picture (png) to DIR (outputs "
                         "there are replaced; an input never is)")

@@ -63,7 +63,16 @@ def mesh_key(V, F, kwargs: dict | None = None) -> str:
     for a in (np.ascontiguousarray(V), np.ascontiguousarray(F)):
         h.update(f"{a.dtype.str}{a.shape}".encode())
         h.update(a.tobytes())
-    h.update(repr(sorted((kwargs or {}).items())).encode())
+    for name, value in sorted((kwargs or {}).items()):
+        h.update(repr(name).encode())
+        if isinstance(value, np.ndarray) or (isinstance(value, (list, tuple)) and value
+                                              and not isinstance(value[0], str)):
+            # by value: numpy's repr abbreviates arrays above 1000 entries with "..."
+            a = np.ascontiguousarray(value)
+            h.update(f"{a.dtype.str}{a.shape}".encode())
+            h.update(a.tobytes())
+        else:
+            h.update(repr(value).encode())
     return h.hexdigest()
 
 
@@ -77,7 +86,7 @@ def _decomposer(mesh, key: str, kwargs: dict):
             V, F = mesh
             dcp = Decomposer(V, F, **kwargs)
             dcp.certificate  # noqa: B018 - factors and harmonic basis, built once here
-            entry = {"decomposer": dcp, "builds": 0, "fields": 0}
+            entry = {"decomposer": dcp, "builds": 0, "fields": 0, "lock": threading.Lock()}
             _CACHE[key] = entry
             entry["builds"] += 1
         return entry
@@ -91,7 +100,10 @@ def _warm(mesh, key: str, kwargs: dict) -> int:
 def _run_chunk(mesh, key: str, kwargs: dict, chunk: np.ndarray, chunk_size) -> list:
     """Decompose one chunk of fields with the worker's cached decomposer."""
     entry = _decomposer(mesh, key, kwargs)
-    out = entry["decomposer"].decompose_many(chunk, chunk_size=chunk_size)
+    # one chunk at a time per decomposer: its timings, solver statistics and factor are
+    # shared state (a worker may run several threads)
+    with entry["lock"]:
+        out = entry["decomposer"].decompose_many(chunk, chunk_size=chunk_size)
     with _LOCK:
         entry["fields"] += len(chunk)
     return out

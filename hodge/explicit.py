@@ -290,6 +290,10 @@ class Decomposer(HodgeDecomposer):
         # norms and Gram matrices neither overflow nor underflow for coordinates of any size
         # (exact: the parts do not change, potentials are scaled back by length_scale)
         self.length_scale = _length_scale(V)
+        if not 2.0 ** -510 <= self.length_scale <= 2.0 ** 510:
+            raise ValueError(f"coordinates of extent {self.length_scale:.3g}: areas in these "
+                             "units would overflow or vanish in float64 (the decomposition "
+                             "handles extents 1e-153 .. 1e153); rescale the mesh")
         self._V = V if self.length_scale == 1.0 else V / self.length_scale
         try:
             sc = SimplicialComplex(F, points=self._V)
@@ -339,7 +343,7 @@ class Decomposer(HodgeDecomposer):
             # a constant factor does not change an orthogonal projection: weights in units of
             # a power of two near their largest (exact), so that Gram sums cannot overflow
             top = float(np.max(np.abs(w))) if w.size else 0.0
-            self._weight_scale = float(2.0 ** np.round(np.log2(top))) if top > 0 else 1.0
+            self._weight_scale = float(np.ldexp(1.0, np.frexp(top)[1] - 1)) if top > 0 else 1.0
             self._weights = w / self._weight_scale
             self.inner_product_name = "user face weights"
         #: Face weights of the inner product, in the input's units.
@@ -739,7 +743,8 @@ class _MeshSolver(SingularSPDSolver):
         try:
             super().__init__(A, labels, backend)
         except SolverError as exc:
-            if getattr(getattr(self, "_factor", None), "iterative", False):
+            if backend in ("amg", "auto") or getattr(getattr(self, "_factor", None),
+                                                      "iterative", False):
                 raise      # an iterative backend's failure is the solver's, not the mesh's
             raise self._error(exc) from exc
 
@@ -768,7 +773,7 @@ def _length_scale(V: np.ndarray) -> float:
         ext = 2.0 * float(np.max(V.max(axis=0) / 2 - lo / 2))
     if ext <= 0 or 2.0 ** -30 <= ext <= 2.0 ** 30:
         return 1.0
-    return float(2.0 ** np.round(np.log2(ext)))
+    return float(np.ldexp(1.0, np.frexp(ext)[1] - 1))      # 2^(e-1) <= ext, finite
 
 
 def decompose(V, F, v, **kwargs) -> Decomposition:

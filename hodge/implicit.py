@@ -156,6 +156,16 @@ def _check_crossing_band(band, surface_components: int) -> int:
     r""":func:`ker_B_V_dim`, refusing a band where it exceeds the number of level-set
     components (the sparse reformulation of the module docstring needs
     :math:`\ker B_V = \operatorname{span}(\phi)` per component)."""
+    t = band.surface.vertex_t
+    on_level = np.nonzero((t <= 0) | (t >= 1))[0]
+    if on_level.size:
+        # a band vertex with phi exactly at the level: its row of B_V pins f there instead
+        # of tying its edge's two ends, so the component count is not dim ker B_V
+        a, b = band.surface.vertex_edge[on_level[0]]
+        raise ValueError(f"{on_level.size} level-set vertices sit exactly on band vertices "
+                         f"(first on the edge {int(a)}-{int(b)}: phi equals the level "
+                         "there); snap the values (band_from_arrays(..., snap=True), or "
+                         "tet_band's default snapping)")
     dim = ker_B_V_dim(band)
     if dim != surface_components:
         n = band.surface.B_V.shape[1]

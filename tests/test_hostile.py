@@ -254,3 +254,51 @@ def test_ill_conditioned_but_valid_solves_are_refined():
     y = s.solve(L @ x)
     assert s.last_residual <= SINGULAR_RTOL
     assert np.linalg.norm(L @ y - L @ x) <= SINGULAR_RTOL * np.linalg.norm(L @ x)
+
+
+def test_outputs_get_the_umask_mode(tmp_path):
+    """mkstemp makes files 0600; outputs get the mode of a plain open() (0666 & ~umask)."""
+    import os
+
+    old = os.umask(0o022)
+    try:
+        with atomic_output(tmp_path / "x.txt") as tmp:
+            tmp.write_text("x")
+    finally:
+        os.umask(old)
+    assert (tmp_path / "x.txt").stat().st_mode & 0o777 == 0o644
+
+
+def test_stack_npz_holds_the_mesh_its_potentials_index(tmp_path):
+    """A stack run on a mesh with an unused vertex row: the npz's V must match f (the
+    decomposer drops the row); it wrote the input V beside the decomposer's f."""
+    from hodge import operators as ops
+
+    V, F = P.torus(n_major=12, n_minor=6)
+    V2 = np.vstack([V, [[9.0, 9.0, 9.0]]])
+    mesh = tmp_path / "m.obj"
+    write_mesh(mesh, V2, F)
+    n = ops.face_normals(V, F)
+    rng = np.random.default_rng(0)
+    stack = rng.standard_normal((3, len(F), 3))
+    stack -= np.einsum("kij,ij->ki", stack, n)[:, :, None] * n
+    np.save(tmp_path / "frames.npy", stack)
+    out = tmp_path / "out"
+    r = _hodge("decompose", str(mesh), "--field", str(tmp_path / "frames.npy"), "--out",
+               str(out), "--json")
+    assert r.returncode == 0, r.stderr
+    with np.load(out / "decomposition.npz") as z:
+        assert z["V"].shape == V.shape and z["f"].shape == (3, len(V))
+        np.testing.assert_allclose(z["V"], V, rtol=0, atol=1e-12)     # OBJ text: 15 digits
+    assert not [p.name for p in out.iterdir() if p.name.startswith(".")]
+
+
+def test_dask_cache_key_sees_every_weight():
+    from hodge.distributed import mesh_key
+
+    V, F = P.torus(n_major=40, n_minor=20)             # 1600 faces: repr abbreviates
+    w1 = np.ones(len(F))
+    w2 = w1.copy()
+    w2[len(F) // 2] = 2.0
+    assert mesh_key(V, F, {"inner_product": w1}) != mesh_key(V, F, {"inner_product": w2})
+    assert mesh_key(V, F, {"inner_product": w1}) == mesh_key(V, F, {"inner_product": w1.copy()})

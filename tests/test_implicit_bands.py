@@ -71,13 +71,28 @@ def test_thick_bands_are_refused_naming_the_cause_and_the_fix(kind):
         n, lo, hi = np.array([32, 32, 12]), np.array([-1.6, -1.6, -0.6]), np.array([1.6, 1.6, 0.6])
         centres = lo + (np.stack(np.meshgrid(*[np.arange(k) for k in n], indexing="ij"),
                                  axis=-1) + 0.5) * (hi - lo) / n
-        keep = np.abs(_torus_phi()(centres.reshape(-1, 3))).reshape(tuple(n)) < 0.2
+        phi = _torus_phi(r=0.4123)             # no grid vertex exactly on the level set
+        keep = np.abs(phi(centres.reshape(-1, 3))).reshape(tuple(n)) < 0.2
         V, T = P.kuhn_grid(tuple(n), lower=lo, upper=hi, keep=keep)
-        band = meshing.band_from_arrays(V, T, _torus_phi()(V), genus=1)
+        band = meshing.band_from_arrays(V, T, phi(V), genus=1)
     assert band.topology["passed"]            # the topology check alone does not catch it
     assert ker_B_V_dim(band) > 1
     with pytest.raises(ValueError, match=r"dim ker B_V = \d+.*rings=0"):
         ImplicitDecomposer(band)
+
+
+def test_level_set_through_band_vertices_is_refused_naming_snapping():
+    """phi exactly at the level on a band vertex (an unsnapped user band): that vertex's row
+    of B_V pins f instead of tying its edge, so the component count would not be dim ker
+    B_V; refused, naming the fix. Snapped, the same band is accepted."""
+    V, T = P.kuhn_grid((32, 32, 12), lower=(-1.6, -1.6, -0.6), upper=(1.6, 1.6, 0.6))
+    phi = _torus_phi()(V)                  # (1.4, 0, 0) is a grid vertex with phi = 0
+    assert np.any(phi == 0)
+    band = meshing.band_from_arrays(V, T, phi, rings=0, genus=1)
+    with pytest.raises(ValueError, match=r"exactly on band vertices.*snap"):
+        ImplicitDecomposer(band)
+    snapped = meshing.band_from_arrays(V, T, phi, rings=0, genus=1, snap=True)
+    assert ImplicitDecomposer(snapped).ker_B_V_dim == 1
 
 
 def test_the_crossing_part_of_a_thick_user_mesh_is_accepted():

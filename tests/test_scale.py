@@ -163,3 +163,20 @@ def test_implicit_band_scaled_coordinates():
                                     genus=1)
     with pytest.raises(ValueError, match="extent"):
         ImplicitDecomposer(huge)
+
+
+def test_field_near_the_float64_maximum(reference):
+    """round(log2(1.5e308)) = 1024: the unit became inf and the parts NaN while the report
+    looked clean; the unit is now 2^(e-1) <= the largest entry, always finite."""
+    V, F, v, ref = reference
+    c = 1.5e308 / np.abs(v).max()
+    res = Decomposer(V, F).decompose(v * c)
+    assert np.isfinite(res.curl_free).all() and res.report["status"] == "PASS"
+    np.testing.assert_allclose(res.curl_free / c, ref.curl_free, rtol=0,
+                               atol=1e-12 * np.abs(v).max())
+
+
+def test_coordinates_beyond_the_range_are_refused(reference):
+    V, F, _, _ = reference
+    with pytest.raises(ValueError, match="rescale the mesh"):
+        Decomposer(V * 1e300, F)
