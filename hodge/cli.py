@@ -165,7 +165,8 @@ def _certificate_rows(report) -> dict:
     rows = {f"harmonic dim: expected {what} / found":
             f"{cert.expected_dim} / {report.harmonic_dim}  {cert.status}"}
     for c in cert.checks:
-        shown = "-" if c.value is None else c.value
+        shown = "-" if c.value is None else (f"{c.value:.6g}" if isinstance(c.value, float)
+                                             else c.value)
         rows[f"  {c.name}"] = f"{shown}  {'ok' if c.passed else 'FAIL'}" + (
             f"  ({c.detail})" if c.detail else "")
     return rows
