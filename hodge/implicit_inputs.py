@@ -150,23 +150,11 @@ def check_grid(values, bounds=None, *, level: float = 0.0, name: str = "values")
     grid box (its mesh would be open: sample a larger box). ``bounds`` (optional here) must
     be ``(2, 3)`` with lower < upper.
     """
-    arr = np.asarray(values)
-    if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.floating)
-                                 or np.issubdtype(arr.dtype, np.integer)):
-        raise ValueError(f"{name} must be a real array (nx, ny, nz), got dtype {arr.dtype}")
-    if arr.ndim != 3 or min(arr.shape) < 2:
-        raise ValueError(f"{name} must have shape (nx, ny, nz) with every n >= 2 (samples of "
-                         f"phi on a regular grid), got shape {arr.shape}")
-    vals = np.array(arr, dtype=np.float64)
-    bad = ~np.isfinite(vals)
-    if bad.any():
-        i = tuple(int(j) for j in np.argwhere(bad)[0])
-        raise ValueError(f"{name} has {int(bad.sum())} NaN or inf sample(s), first at index "
-                         f"{i}")
-    if bounds is not None:
-        from meshing.shapes import _as_bounds
+    from meshing.shapes import _as_bounds, _grid_values
 
-        _as_bounds(bounds)                   # the same checks as the shapes' bounds
+    vals = _grid_values(values, name)        # the checks of meshing.shapes.from_grid
+    if bounds is not None:
+        _as_bounds(bounds)
     lo, hi = float(vals.min()), float(vals.max())
     if not (hi >= level > lo):
         raise ValueError(f"the level set phi = {level:g} is not in the grid: its {vals.size} "
@@ -182,7 +170,6 @@ def check_grid(values, bounds=None, *, level: float = 0.0, name: str = "values")
         cut = [k for k, p in pos.items() if (~p if outside else p).any()]
         raise ValueError(f"the level set phi = {level:g} reaches the faces {', '.join(cut)} of "
                          "the grid, so its surface would be open: sample phi on a larger box")
-    vals.setflags(write=False)
     return vals
 
 

@@ -624,6 +624,26 @@ def mesh_sdf(V, F, *, name: str = "mesh") -> Shape:
 
 
 # ---------------------------------------------------------------------------- sampled data
+def _grid_values(values, name: str = "values") -> np.ndarray:
+    """Samples of a grid, checked: a read-only float64 copy of a real ``(nx, ny, nz)`` array
+    with every ``n >= 2`` and no NaN or inf (their count and the first index named)."""
+    arr = np.asarray(values)
+    if arr.dtype == bool or not (np.issubdtype(arr.dtype, np.floating)
+                                 or np.issubdtype(arr.dtype, np.integer)):
+        raise ValueError(f"{name} must be a real array (nx, ny, nz), got dtype {arr.dtype}")
+    if arr.ndim != 3 or min(arr.shape) < 2:
+        raise ValueError(f"{name} must have shape (nx, ny, nz) with every n >= 2 (samples of "
+                         f"phi on a regular grid), got shape {arr.shape}")
+    vals = np.array(arr, dtype=np.float64)
+    bad = ~np.isfinite(vals)
+    if bad.any():
+        i = tuple(int(j) for j in np.argwhere(bad)[0])
+        raise ValueError(f"{name} has {int(bad.sum())} NaN or inf sample(s), first at index "
+                         f"{i}")
+    vals.setflags(write=False)
+    return vals
+
+
 def from_grid(values, bounds, *, name: str = "grid", genus: int | None = None,
               resolution: int | None = None) -> Shape:
     r"""A scalar field sampled on a regular grid, trilinearly interpolated.
@@ -644,18 +664,7 @@ def from_grid(values, bounds, *, name: str = "grid", genus: int | None = None,
     resolution : int, optional
         Suggested band resolution (default: the largest grid dimension minus one).
     """
-    vals = np.asarray(values)
-    if vals.dtype == bool or not (np.issubdtype(vals.dtype, np.floating)
-                                  or np.issubdtype(vals.dtype, np.integer)):
-        raise ValueError(f"values must be a real array, got dtype {vals.dtype}")
-    if vals.ndim != 3 or min(vals.shape) < 2:
-        raise ValueError(f"values must have shape (nx, ny, nz) with every n >= 2, got "
-                         f"{vals.shape}")
-    vals = np.array(vals, dtype=np.float64)
-    if not np.isfinite(vals).all():
-        i = np.argwhere(~np.isfinite(vals))[0]
-        raise ValueError(f"values contains NaN or inf, first at index {tuple(i.tolist())}")
-    vals.setflags(write=False)
+    vals = _grid_values(values)
     b = _as_bounds(bounds)
     shape = np.array(vals.shape)
     step = (b[1] - b[0]) / (shape - 1)
