@@ -420,21 +420,30 @@ class _Forest:
         v = self.ev[gens, 1].copy()      # b: path b -> LCA, traversed v -> pred[v]
         cols = np.arange(g)
         rows_l, cols_l, vals_l = [gens], [cols], [np.ones(g, dtype=np.int64)]
-        while True:
-            active = u != v
-            if not active.any():
-                break
-            mv = active & (depth[v] >= depth[u])
-            mu = active & (depth[u] >= depth[v])
+        for mv, mu in _lockstep_to_lca(u, v, pred, depth):
             pv, pu = pred[v[mv]], pred[u[mu]]
             rows_l += [tedge[v[mv]], tedge[u[mu]]]
             cols_l += [cols[mv], cols[mu]]
             vals_l += [np.where(v[mv] < pv, 1, -1), np.where(pu < u[mu], 1, -1)]
-            v[mv], u[mu] = pv, pu
         Z = sp.csc_matrix((np.concatenate(vals_l).astype(np.int64),
                            (np.concatenate(rows_l), np.concatenate(cols_l))), shape=(nE, g))
         Z.sum_duplicates()
         return Z
+
+
+def _lockstep_to_lca(u: np.ndarray, v: np.ndarray, par: np.ndarray, depth: np.ndarray):
+    """Walk the node pairs ``(u[i], v[i])`` of a rooted forest up to their lowest common
+    ancestors in lockstep, one numpy step per level: yields the masks ``(mv, mu)`` of the pairs
+    whose ``v`` resp. ``u`` steps now (the deeper one, both at equal depth), then moves those
+    nodes to their parents (``u`` and ``v`` are updated in place)."""
+    while True:
+        active = u != v
+        if not active.any():
+            return
+        mv = active & (depth[v] >= depth[u])
+        mu = active & (depth[u] >= depth[v])
+        yield mv, mu
+        v[mv], u[mu] = par[v[mv]], par[u[mu]]
 
 
 def _tree_weights(sc: SimplicialComplex, tree, E: np.ndarray, nE: int) -> np.ndarray | None:
@@ -581,18 +590,12 @@ def _dual_walk(par, depth, cot_of, own, orient, gens, t1, t2, first_sign, second
     sv = (orient[v] * second_sign[gens]).astype(np.int8)        # side v (0 for OUT)
     cols = np.arange(g)
     rows_l, cols_l, vals_l = [gens], [cols], [np.ones(g)]
-    while True:
-        active = u != v
-        if not active.any():
-            break
-        mv = active & (depth[v] >= depth[u])
-        mu = active & (depth[u] >= depth[v])
+    for mv, mu in _lockstep_to_lca(u, v, par, depth):
         for m_, x, sx in ((mv, v, sv), (mu, u, su)):
             nodes = x[m_]
             rows_l.append(cot_of[nodes])
             cols_l.append(cols[m_])
             vals_l.append(-(own[nodes] * sx[m_]).astype(np.float64))
-        v[mv], u[mu] = par[v[mv]], par[u[mu]]
     W = sp.csc_matrix((np.concatenate(vals_l), (np.concatenate(rows_l), np.concatenate(cols_l))),
                       shape=(nE, g))
     W.sum_duplicates()
