@@ -16,7 +16,17 @@ from pathlib import Path
 
 
 def _umask() -> int:
-    mask = os.umask(0)
+    """The process's umask, read without changing it where Linux shows it (setting it to read
+    it, the portable way, leaves a window in which another thread creates files with umask
+    0)."""
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o077)               # the fallback window is restrictive, not open
     os.umask(mask)
     return mask
 
