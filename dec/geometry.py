@@ -32,6 +32,7 @@ __all__ = [
     "TINY",
     "VANISH_RTOL",
     "enclosed_volume",
+    "power_of_two_unit",
     "tangent_frames",
     "tet_interpolant_gradients",
     "tet_p1_gradients",
@@ -264,6 +265,14 @@ def tet_interpolant_gradients(V, T, values) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- frames
+
+
+def power_of_two_unit(x):
+    """The power of two ``2^(e-1) <= x < 2^e`` of positive ``x`` (scalar or array): dividing by
+    it is exact and leaves values in [1, 2), and it is finite for every finite ``x`` (a unit
+    from ``2^round(log2 x)`` overflows to inf near the float64 maximum). The scale by which
+    the decompositions normalise coordinates, weights and fields."""
+    return np.ldexp(1.0, np.frexp(x)[1] - 1)
 
 
 def tangent_frames(normals) -> np.ndarray:

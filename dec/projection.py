@@ -52,7 +52,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
-from dec.geometry import TINY
+from dec.geometry import TINY, power_of_two_unit
 
 __all__ = [
     "GRAM_RANK_TOL",
@@ -850,7 +850,7 @@ class HodgeDecomposer:
         big = (top > 0) & ((top > 2.0 ** 64) | (top < 2.0 ** -64))
         if big.any():
             # 2^(e-1) <= top < 2^e: always finite, even for top near the float64 maximum
-            unit[big] = np.ldexp(1.0, np.frexp(top[big])[1] - 1)
+            unit[big] = power_of_two_unit(top[big])
             X = X / unit
         with self._timed("solve"):
             parts, pots = core.project_ranges(X)

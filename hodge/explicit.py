@@ -49,7 +49,7 @@ from dec import SimplicialComplex, TopologyError
 from dec import metric as dec_metric
 from dec._validate import as_field, as_index_array, as_points
 from dec.errors import SolverError
-from dec.geometry import TINY, VANISH_RTOL, triangle_areas
+from dec.geometry import TINY, VANISH_RTOL, power_of_two_unit, triangle_areas
 from dec.projection import (
     GRAM_RANK_TOL,
     ROW_CHUNK,
@@ -343,7 +343,7 @@ class Decomposer(HodgeDecomposer):
             # a constant factor does not change an orthogonal projection: weights in units of
             # a power of two near their largest (exact), so that Gram sums cannot overflow
             top = float(np.max(np.abs(w))) if w.size else 0.0
-            self._weight_scale = float(np.ldexp(1.0, np.frexp(top)[1] - 1)) if top > 0 else 1.0
+            self._weight_scale = float(power_of_two_unit(top)) if top > 0 else 1.0
             self._weights = w / self._weight_scale
             self.inner_product_name = "user face weights"
         #: Face weights of the inner product, in the input's units.
@@ -773,7 +773,7 @@ def _length_scale(V: np.ndarray) -> float:
         ext = 2.0 * float(np.max(V.max(axis=0) / 2 - lo / 2))
     if ext <= 0 or 2.0 ** -30 <= ext <= 2.0 ** 30:
         return 1.0
-    return float(np.ldexp(1.0, np.frexp(ext)[1] - 1))      # 2^(e-1) <= ext, finite
+    return float(power_of_two_unit(ext))
 
 
 def decompose(V, F, v, **kwargs) -> Decomposition:

@@ -337,3 +337,14 @@ def test_as_values_keeps_its_contract():
     bad[2] = np.nan
     with pytest.raises(ValueError, match=r"values has NaN or inf \(first at simplex 2\)"):
         as_values(bad, "values", 4)
+
+
+def test_power_of_two_unit():
+    from dec.geometry import power_of_two_unit
+
+    x = np.array([1.5e308, 1.0, 3.0, 1e-300, 5e-324])
+    u = power_of_two_unit(x)
+    assert np.isfinite(u).all()
+    assert np.all((x / u >= 1) & (x / u < 2))
+    assert np.all(np.log2(u) == np.round(np.log2(u)))       # powers of two: exact division
+    assert float(power_of_two_unit(3.0)) == 2.0
