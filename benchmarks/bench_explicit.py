@@ -55,7 +55,8 @@ def _mesh_file(kind: str, size: int) -> str:
     return path
 
 
-def run_case(kind: str, size: int, baseline: bool, mesh_file: str | None = None) -> dict:
+def run_case(kind: str, size: int, baseline: bool, mesh_file: str | None = None,
+             div_free: str = "complement") -> dict:
     import numpy as np
     import scipy.sparse.linalg as spla
 
@@ -74,14 +75,15 @@ def run_case(kind: str, size: int, baseline: bool, mesh_file: str | None = None)
         v = rng.standard_normal((len(F), 3))
         return v - np.einsum("ij,ij->i", v, n)[:, None] * n
 
-    row = {"kind": kind, "faces": len(F)}
+    row = {"kind": kind, "faces": len(F), "div_free": div_free}
     t = time.perf_counter()
-    dcp = Decomposer(V, F)
+    dcp = Decomposer(V, F, div_free=div_free)
     dcp.L_E  # noqa: B018 - builds every operator
     row["operators_s"] = time.perf_counter() - t
     t = time.perf_counter()
     dcp._solver_V  # noqa: B018
-    dcp._solver_E  # noqa: B018
+    if div_free == "solve":           # the complement mode factors L_E only for g
+        dcp._solver_E  # noqa: B018
     row["factor_s"] = time.perf_counter() - t
     t = time.perf_counter()
     topo = dcp.topology
@@ -129,7 +131,10 @@ def main() -> None:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--stages", action="store_true",
                     help="print the per-stage times of the first field's report")
-    ap.add_argument("--case", nargs=4, help=argparse.SUPPRESS)
+    ap.add_argument("--div-free", default="complement",
+                    help="comma-separated modes of Decomposer(div_free=...): complement "
+                         "(default), solve")
+    ap.add_argument("--case", nargs=5, help=argparse.SUPPRESS)
     ap.add_argument("--make-mesh", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.make_mesh:
@@ -140,17 +145,18 @@ def main() -> None:
         np.savez(path, V=V, F=F)
         return
     if args.case:
-        kind, size, base, path = args.case
-        print(json.dumps(run_case(kind, int(float(size)), base == "1", path)))
+        kind, size, base, path, mode = args.case
+        print(json.dumps(run_case(kind, int(float(size)), base == "1", path, mode)))
         return
     sizes = [s for s in (1e4, 1e5, 1e6, 4e6) if s <= args.max]
     rows = []
-    for kind in args.kinds.split(","):
+    cases = [(k, m) for k in args.kinds.split(",") for m in args.div_free.split(",")]
+    for kind, mode in cases:
         for s in sizes:
             base = "1" if s <= args.baseline_max else "0"
             path = _mesh_file(kind, int(s))
             out = subprocess.run([sys.executable, __file__, "--case", kind, str(int(s)), base,
-                                  path], capture_output=True, text=True)
+                                  path, mode], capture_output=True, text=True)
             if out.returncode != 0:
                 print(f"{kind} {int(s)}: failed: {out.stderr.strip().splitlines()[-1:]}")
                 continue
@@ -158,14 +164,16 @@ def main() -> None:
     if args.json:
         print(json.dumps(rows))
         return
-    print(f"{'mesh':6} {'faces':>8} {'ops':>6} {'factor':>6} {'topo':>6} {'harm':>6} "
+    print(f"{'mesh':6} {'div_free':10} {'faces':>8} {'ops':>6} {'factor':>6} {'topo':>6} "
+          f"{'harm':>6} "
           f"{'1st':>6} {'next':>6} {'total':>6} {'spsolve':>8} {'ratio':>6} {'MB':>6} "
           f"{'2g':>3} {'ortho':>8} {'recon':>8}")
     for r in rows:
         base = r.get("baseline_spsolve_s")
         base_s = f"{base:8.2f}" if base else "       -"
         ratio_s = f"{r['ratio_further_to_baseline']:6.3f}" if base else "     -"
-        print(f"{r['kind']:6} {r['faces']:8d} {r['operators_s']:6.2f} {r['factor_s']:6.2f} "
+        print(f"{r['kind']:6} {r['div_free']:10} {r['faces']:8d} {r['operators_s']:6.2f} "
+              f"{r['factor_s']:6.2f} "
               f"{r['topology_s']:6.2f} {r['harmonic_basis_s']:6.2f} {r['first_field_s']:6.2f} "
               f"{r['further_field_s']:6.2f} {r['total_s']:6.2f} "
               f"{base_s} {ratio_s} "
@@ -174,14 +182,15 @@ def main() -> None:
     print(f"backend: {rows[0]['backend'] if rows else '-'}")
     if args.stages:
         for r in rows:
-            print(f"{r['kind']} {r['faces']}: " + ", ".join(f"{k} {v:.2f}"
+            print(f"{r['kind']} {r['div_free']} {r['faces']}: " + ", ".join(f"{k} {v:.2f}"
                                                       for k, v in r["stages"].items()))
-    for kind in args.kinds.split(","):
-        rs = [r for r in rows if r["kind"] == kind]
+    for kind, mode in cases:
+        rs = [r for r in rows if r["kind"] == kind and r["div_free"] == mode]
         if len(rs) >= 2:
             a, b = rs[-2], rs[-1]
             k = math.log(b["total_s"] / a["total_s"]) / math.log(b["faces"] / a["faces"])
-            print(f"{kind}: total time grows as n^{k:.2f} between {a['faces']} and {b['faces']}")
+            print(f"{kind} ({mode}): total time grows as n^{k:.2f} between {a['faces']} and "
+                  f"{b['faces']}")
 
 
 if __name__ == "__main__":

@@ -67,6 +67,7 @@ __all__ = [
     "HodgeDecomposition",
     "HodgeReport",
     "InnerProduct",
+    "LazyPotential",
     "OperatorRange",
     "PointwiseRange",
     "ProjectionCore",
@@ -263,13 +264,23 @@ class OperatorRange(Range):
         whose residual check needs the size of the right-hand side before cancellation);
         ``"lazy"``: pass a callable that computes it, for solvers that evaluate it only when
         the check against ``|b|`` fails (:class:`dec.solvers.SingularSPDSolver`).
+    complement : bool
+        The part of this range is computed without a solve, as the complement
+        :math:`x - \sum_B P_B x - H H^T M x` of the other ranges and the certified harmonic
+        space (exact when the ranges and the harmonic space fill the field space, which the
+        certificate's dimension count checks). Its normal matrix is then factored only when
+        its potential is asked for (:meth:`potential_of`), and until then the certificate
+        measures a harmonic direction's component in it by the relative adjoint residual
+        :math:`|A^T M q|_2 / |\,|A^T M|\,|q|\,|_2` (zero exactly when :math:`q \perp`
+        the range). At most one range of a core may be a complement.
     """
 
     def __init__(self, name: str, A, *, solver: Callable, inner: InnerProduct,
                  adjoint=None, normal_matrix=None, potential: str | None = None,
                  residual_scale: bool = False, timings: dict | None = None,
-                 timing_key: str | None = None) -> None:
+                 timing_key: str | None = None, complement: bool = False) -> None:
         self.name, self.A, self.potential = name, sp.csr_matrix(A), potential
+        self.complement = bool(complement)
         self.timing_key = timing_key or f"factor_{name}"
         self._adjoint, self._normal = adjoint, normal_matrix
         self._make_solver, self._inner = solver, inner
@@ -304,14 +315,38 @@ class OperatorRange(Range):
         return s
 
     @property
+    def factored(self) -> bool:
+        """Whether the normal matrix has been factored (always, once a part was solved)."""
+        return "solver" in self.__dict__
+
+    @property
     def backend(self) -> str | None:
+        if self.complement and not self.factored:
+            return None
         return getattr(self.solver, "backend", None)
 
     @property
     def nbytes(self) -> int | None:
         """Memory of the factor when it is free to know (``None`` for CHOLMOD until asked:
-        ``range.solver.nbytes`` extracts it)."""
+        ``range.solver.nbytes`` extracts it; ``None`` for a complement range not factored)."""
+        if self.complement and not self.factored:
+            return None
         return getattr(self.solver, "nbytes_if_cheap", None)
+
+    def potential_of(self, y: np.ndarray) -> np.ndarray:
+        """The potential ``p`` of a field ``y`` of this range (``A p = P y``; factors the
+        normal matrix on first use)."""
+        return self._potential(y)[1]
+
+    def adjoint_residual(self, Q: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
+        r""":math:`|A^T M q|_2 / |\,|A^T M|\,|s|\,|_2` per column ``q`` of ``Q`` (``s = q``
+        unless ``scale`` is given): the size of the part of ``q`` this range sees, relative to
+        its size before cancellation; zero exactly when ``q`` is M-orthogonal to the range."""
+        Q = np.asarray(Q, dtype=np.float64)
+        num = np.linalg.norm(self.adjoint @ Q, axis=0)
+        den = np.linalg.norm(self._abs_adjoint @ np.abs(Q if scale is None else scale),
+                             axis=0)
+        return num / np.maximum(den, TINY)
 
     def _potential(self, x):
         b = self.adjoint @ x
@@ -457,8 +492,11 @@ class HodgeReport(Mapping):
 
     @property
     def passed(self) -> bool:
-        """PASS only if the harmonic certificate passed and the parts are orthogonal."""
-        return self.certificate.passed and self.orthogonal
+        """PASS only if the harmonic certificate passed, the parts are orthogonal and (when a
+        part is a complement) the solved ranges see none of the complement part
+        (``complement_residual`` at most :data:`ORTHOGONALITY_TOL`)."""
+        comp = self.details.get("complement_residual", 0.0)
+        return self.certificate.passed and self.orthogonal and comp <= ORTHOGONALITY_TOL
 
     def _raw(self) -> dict:
         out = dict(self.details)
@@ -495,32 +533,86 @@ class HodgeReport(Mapping):
         return len(self._raw())
 
 
+class LazyPotential:
+    """The potential of a complement range's part, solved when first asked for:
+    ``transform(unit * p)`` with ``N p = A^T M y`` (``y`` the part in the units of the solve,
+    ``unit`` the field's power-of-two unit; ``transform`` maps the potential to the result's
+    layout and units, set by the variant's ``_make_result``)."""
+
+    __slots__ = ("part", "range", "transform", "unit")
+
+    def __init__(self, rng: OperatorRange, part: np.ndarray, unit: float,
+                 transform: Callable | None = None) -> None:
+        self.range, self.part, self.unit, self.transform = rng, part, float(unit), transform
+
+    def then(self, transform: Callable) -> LazyPotential:
+        """The same potential followed by ``transform``."""
+        first = self.transform
+        return LazyPotential(self.range, self.part, self.unit,
+                              transform if first is None else
+                              (lambda p: transform(first(p))))
+
+    def resolve(self) -> np.ndarray:
+        p = self.range.potential_of(np.ascontiguousarray(self.part))
+        if self.unit != 1.0:
+            p = p * self.unit
+        return p if self.transform is None else self.transform(p)
+
+
 class HodgeDecomposition:
     """Result of every decomposition: the parts (``parts[name]``, also as attributes), the
     potentials (``potentials[name]``, also as attributes), the remainder ``r`` (the part of
     ``x`` the ranges and the harmonic space do not explain; zero to round-off when the
-    decomposition is exact) and the :class:`HodgeReport`."""
+    decomposition is exact) and the :class:`HodgeReport`.
+
+    The potential of a part computed as a complement (e.g. ``g`` of the explicit
+    decomposition with ``div_free="complement"``) is solved on first access of
+    ``result.g`` or ``result.potentials`` (one solve; the first access on a decomposer
+    factors its normal matrix) and kept; pickling a result resolves it first."""
 
     def __init__(self, parts: dict, potentials: dict, remainder: np.ndarray,
                  report: HodgeReport) -> None:
         self.parts = dict(parts)
-        self.potentials = dict(potentials)
+        self._potentials = dict(potentials)
         self.remainder = remainder
         self.report = report
+
+    def _potential(self, name: str) -> np.ndarray:
+        p = self._potentials[name]
+        if isinstance(p, LazyPotential):
+            p = self._potentials[name] = p.resolve()
+        return p
+
+    @property
+    def potentials(self) -> dict:
+        """Every potential by name (lazy ones solved now)."""
+        return {name: self._potential(name) for name in self._potentials}
+
+    @property
+    def lazy_potentials(self) -> list[str]:
+        """Names of the potentials not solved yet."""
+        return [k for k, p in self._potentials.items() if isinstance(p, LazyPotential)]
+
+    def __getstate__(self):
+        self.potentials  # noqa: B018 - a pickled result is complete, without its decomposer
+        return self.__dict__
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
 
     def __getattr__(self, name: str):
         d = self.__dict__
         if name in d.get("parts", {}):
             return d["parts"][name]
-        if name in d.get("potentials", {}):
-            return d["potentials"][name]
+        if name in d.get("_potentials", {}):
+            return self._potential(name)
         raise AttributeError(f"{type(self).__name__} has no part or potential {name!r}; "
                              f"parts: {list(d.get('parts', {}))}, potentials: "
-                             f"{list(d.get('potentials', {}))}")
+                             f"{list(d.get('_potentials', {}))}")
 
     def __repr__(self) -> str:
         return (f"{type(self).__name__}(parts={list(self.parts)}, "
-                f"potentials={list(self.potentials)}, "
+                f"potentials={list(self._potentials)}, "
                 f"harmonic {self.report.certificate.status})")
 
 
@@ -534,11 +626,19 @@ class ProjectionCore:
             raise ValueError(f"range names must be distinct, got {names}")
         self.inner = inner
         self.ranges = list(ranges)
+        comp = [r for r in self.ranges if getattr(r, "complement", False)]
+        if len(comp) > 1:
+            raise ValueError(f"at most one complement range, got {[r.name for r in comp]}")
+        #: The range whose part is the complement of the others (or None).
+        self.complement_range = comp[0] if comp else None
 
     def project_ranges(self, x: np.ndarray) -> tuple[dict, dict]:
-        """``({name: P x}, {potential name: potential})`` (vector or columns)."""
+        """``({name: P x}, {potential name: potential})`` (vector or columns) of the ranges
+        that are solved (a complement range's part is made by :class:`HodgeDecomposer`)."""
         parts, pots = {}, {}
         for r in self.ranges:
+            if r is self.complement_range:
+                continue
             p, pot = r.project(x)
             parts[r.name] = p
             if r.potential is not None:
@@ -548,6 +648,9 @@ class ProjectionCore:
     def complement(self, x: np.ndarray) -> np.ndarray:
         """:math:`x - \\sum_A P_A x`: the projection onto the harmonic space when the ranges
         and the harmonic space fill the whole field space."""
+        if self.complement_range is not None:
+            raise ValueError("complement() needs every range solved; this core computes "
+                             f"{self.complement_range.name!r} as a complement")
         parts, _ = self.project_ranges(x)
         return x - sum(parts.values())
 
@@ -559,6 +662,12 @@ class ProjectionCore:
         for r in self.ranges:
             if isinstance(r, PointwiseRange):
                 K += self.inner.inner(Q, r.project(Q)[0])
+            elif r is self.complement_range and not r.factored:
+                # no factor: the relative adjoint residuals stand for the components (the
+                # same scale for every column, so K's eigenvalues stay those of directions)
+                R = np.asarray(r.adjoint @ np.asarray(Q))
+                den = np.linalg.norm(r._abs_adjoint @ np.abs(np.asarray(Q)), axis=0)
+                K += (R.T @ R) / max(float(den.max(initial=0.0)), TINY) ** 2
             else:
                 K += r.gram(Q)
         return 0.5 * (K + K.T)
@@ -609,12 +718,15 @@ class ProjectionCore:
         else:
             H, residuals = Q, ()
         found = int(H.shape[1])
+        comp = self.complement_range
+        how = "" if comp is None or comp.factored else \
+            f"; in {comp.name} (not factored): relative adjoint residual |A^T M q|"
         checks = (
             Check("harmonic directions found",
                   found, space.expected_dim, passed=found == space.expected_dim,
                   detail=f"{supplied} supplied, {rank} independent, "
                          f"largest range component "
-                         f"{max(residuals, default=0.0):.1e} (tol {HARMONIC_TOL:g})"),
+                         f"{max(residuals, default=0.0):.1e} (tol {HARMONIC_TOL:g}){how}"),
         ) + tuple(space.checks)
         cert = HarmonicCertificate(method=space.method, expected_dim=space.expected_dim,
                                    expected_source=space.expected_source, found_dim=found,
@@ -865,7 +977,15 @@ class HodgeDecomposer:
         rest = X.copy()
         for p in parts.values():
             rest -= p
-        if self.harmonic_from == "remainder":
+        comp = core.complement_range
+        if comp is not None:
+            # the complement range's part: x - other parts - H c (exact when the certified
+            # space is the whole harmonic space: its dimension is checked); h = H c
+            rest -= h_proj
+            h, remainder = h_proj, None
+            parts[comp.name] = rest
+            pots[comp.potential] = None
+        elif self.harmonic_from == "remainder":
             h = rest
             remainder = rest - h_proj
         else:
@@ -875,6 +995,8 @@ class HodgeDecomposer:
         del rest
         parts["harmonic"] = h
         absorb = self.remainder_part if self.harmonic_from == "projection" else None
+        if comp is not None:
+            absorb = None
         if absorb is not None:
             # the remainder (in the complement of the ranges, M-orthogonal to the certified
             # space) joins the part ``absorb``: the parts then sum to x, and the remainder's
@@ -885,8 +1007,20 @@ class HodgeDecomposer:
         names = list(parts)
         ortho = {f"{a}.{b}": np.abs(ip.inner_columns(parts[a], parts[b])) / den ** 2
                  for i, a in enumerate(names) for b in names[i + 1:]}
-        off_norm = None
-        if self.harmonic_from == "remainder":
+        off_norm = complement_res = None
+        if comp is not None:
+            # what of the complement part is off its range: its harmonic content |H^T M y|
+            # (kernel_remainder, harmonic_residual) and what the solved ranges still see of
+            # it, |A^T M y| relative to |A^T M| |x| (complement_residual)
+            y = parts[comp.name]
+            cy = ip.inner(H, y) if d else np.zeros((0, k))
+            off_norm = np.sqrt(np.einsum("ij,ij->j", cy, cy))
+            complement_res = np.zeros(k)
+            for r in core.ranges:
+                if isinstance(r, OperatorRange) and r is not comp:
+                    complement_res = np.maximum(complement_res,
+                                                r.adjoint_residual(y, scale=X))
+        elif self.harmonic_from == "remainder":
             # the part of the remainder h off the certified space: h - H H^T M h
             if d:
                 off = H @ ip.inner(H, h)
@@ -897,7 +1031,7 @@ class HodgeDecomposer:
             del off
         # |x - sum of the parts| / |x|, the sum including the harmonic projection H c (for
         # "remainder" variants: with h replaced by H c, so the sum is not exact by design)
-        if absorb is not None:
+        if absorb is not None or comp is not None:
             gap = X.copy()
             for p in parts.values():
                 gap -= p
@@ -905,8 +1039,12 @@ class HodgeDecomposer:
             gap = remainder
         recon = _column_norms(gap) / np.maximum(_column_norms(X), TINY)
         del gap
-        kernel = np.sqrt(np.clip(ip.inner_columns(remainder, remainder), 0.0, None)) / den
-        solved = [r for r in core.ranges if not isinstance(r, PointwiseRange)]
+        if comp is not None:
+            kernel = off_norm / den
+        else:
+            kernel = np.sqrt(np.clip(ip.inner_columns(remainder, remainder), 0.0, None)) / den
+        solved = [r for r in core.ranges if not isinstance(r, PointwiseRange)
+                  and (r is not comp or r.factored)]
         solvers = {r.name: {"backend": r.backend, "nbytes": r.nbytes,
                             **_iteration_info(getattr(r, "solver", None))} for r in solved}
         # note: with the remainder absorbed (``remainder_part``) the parts sum to x by
@@ -920,18 +1058,26 @@ class HodgeDecomposer:
             x = xs[j]
             # one field's column of each block: a view, no copy
             parts_j = {name: p[:, j] for name, p in parts.items()}
-            pots_j = {name: p[:, j] for name, p in pots.items()}
-            rem_j = np.zeros(n) if absorb is not None else remainder[:, j]
+            pots_j = {name: p[:, j] for name, p in pots.items() if p is not None}
+            rem_j = np.zeros(n) if absorb is not None or remainder is None else \
+                remainder[:, j]
             details = dict(infos[j])
             details["harmonic_coefficients"] = (coeffs[:, j] * unit[j]).tolist()
             if off_norm is not None:
                 details["harmonic_residual"] = float(off_norm[j] / den[j])
+            if complement_res is not None:
+                details["complement_residual"] = float(complement_res[j])
+                details["complement_part"] = comp.name
             # relative checks of the variant on the field in its units
             details.update(self._report_details(X[:, j], parts_j, parts_j["harmonic"]))
+            if comp is not None:
+                # the complement range's potential, solved on first access (its factor too)
+                pots_j[comp.potential] = LazyPotential(comp, parts_j[comp.name], unit[j])
             if unit[j] != 1.0:                  # back to the field's units
                 u = unit[j]
                 parts_j = {name: p * u for name, p in parts_j.items()}
-                pots_j = {name: p * u for name, p in pots_j.items()}
+                pots_j = {name: p if isinstance(p, LazyPotential) else p * u
+                          for name, p in pots_j.items()}
                 rem_j = rem_j * u
             if batch:
                 details["batch_size"] = k

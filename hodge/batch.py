@@ -166,7 +166,9 @@ def decompose_stack(args, V, F, stack, *, mesh_label: str, field_label: str) -> 
     n = len(stack)
     scheduler = getattr(args, "scheduler", None)
     chunk = getattr(args, "chunk_size", None)
-    kwargs = {"boundary": args.boundary}
+    # the npz holds g for every field: solve it in the block solves rather than per field
+    kwargs = {"boundary": args.boundary,
+              "div_free": "solve" if args.out else getattr(args, "div_free", "complement")}
     if getattr(args, "solver", "direct") != "direct":
         kwargs["backend"] = args.solver
     t0 = time.perf_counter()

@@ -254,12 +254,14 @@ def cmd_decompose(args) -> int:
     elif args.scheduler:
         raise ValueError("--scheduler spreads the fields of --field FILE.npy over Dask "
                          "workers; give --field")
-    dcp = Decomposer(V, F, boundary=args.boundary,
+    dcp = Decomposer(V, F, boundary=args.boundary, div_free=args.div_free,
                      backend=None if args.solver == "direct" else args.solver)
     if not args.field:
         _stage("harmonic basis (cohomology generators) for the built-in field")
         v = _make_field(dcp, args.field_kind, args.seed)
-    _stage(f"decomposing on {len(dcp.F)} faces (factor L_V, L_E once; 2 solves)")
+    _stage(f"decomposing on {len(dcp.F)} faces ("
+           + ("L_V and L_E factored once, 2 solves)" if args.div_free == "solve" else
+              "L_V factored once, 1 solve; the divergence-free part is the complement)"))
     res = dcp.decompose(v)
     rep = _decomposition_report(res, {"mesh": args.mesh, "field": args.field or
                                       args.field_kind})
@@ -575,6 +577,11 @@ def build_parser() -> argparse.ArgumentParser:
                         "factors do not fit in memory); auto (amg for each Laplacian whose "
                         "estimated direct factor exceeds DEC_HODGE_DIRECT_BUDGET bytes, "
                         "default a quarter of the RAM)")
+    p.add_argument("--div-free", choices=("complement", "solve"), default="complement",
+                   dest="div_free",
+                   help="divergence-free part: complement (default; x - curl-free - "
+                        "harmonic, the edge Laplacian factored only if g is written, with "
+                        "--out) or solve (JG_E g from the edge solve for every field)")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--field", metavar="FILE.npy", help="(m, 3) face field, one row per "
                      "face, or a stack (n, m, 3) of them (block solves; one summary)")

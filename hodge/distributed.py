@@ -84,7 +84,8 @@ def _decomposer(mesh, key: str, kwargs: dict):
             from hodge import Decomposer
 
             V, F = mesh
-            dcp = Decomposer(V, F, **kwargs)
+            # results travel back with g: solved in the block solves (not one per field)
+            dcp = Decomposer(V, F, **{"div_free": "solve", **kwargs})
             dcp.certificate  # noqa: B018 - factors and harmonic basis, built once here
             entry = {"decomposer": dcp, "builds": 0, "fields": 0, "lock": threading.Lock()}
             _CACHE[key] = entry
@@ -104,6 +105,8 @@ def _run_chunk(mesh, key: str, kwargs: dict, chunk: np.ndarray, chunk_size) -> l
     # shared state (a worker may run several threads)
     with entry["lock"]:
         out = entry["decomposer"].decompose_many(chunk, chunk_size=chunk_size)
+        for res in out:           # a lazy potential is solved here, under the lock, not
+            res.potentials        # noqa: B018 - when the result is pickled
     with _LOCK:
         entry["fields"] += len(chunk)
     return out
@@ -233,6 +236,7 @@ def decompose_fields(V, F, fields, client=None, *, task_fields: int | None = Non
     default client, or a local cluster for this call). ``task_fields`` fields go to each
     task (default :data:`TASK_FIELDS`), ``chunk_size`` is passed to ``decompose_many`` on
     the worker. The decomposer is built once per worker and cached there (see
-    :func:`worker_stats`)."""
+    :func:`worker_stats`). Unless ``div_free`` is given, the workers use
+    ``div_free="solve"``: the results come back with ``g``, solved in the block solves."""
     return list(iter_decompose_fields(V, F, fields, client, task_fields=task_fields,
                                       chunk_size=chunk_size, **decomposer_kwargs))

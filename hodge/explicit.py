@@ -20,6 +20,10 @@ the cohomology generators of :mod:`dec.cohomology` (tree-cotree): each closed no
 its exact part is removed with the :math:`L_V` factor, and the 2g fields are
 :math:`M_X`-orthonormalised. Its dimension is checked against :math:`b_1` from gudhi.
 
+By default (``div_free="complement"``) the divergence-free part is computed as
+:math:`x - G_V f - H c` (the three spaces are orthogonal and fill the field space), so only
+:math:`L_V` is factored; :math:`L_E` is factored when the potential ``g`` is first read.
+
 The decomposition is an instance of the projection core (:mod:`dec.projection`): the inner
 product (``inner_product``: the face areas of :func:`dec.metric.volumes`, or a face mass
 transferred from the vertex Hodge star :func:`dec.metric.star` of a chosen kind, or the
@@ -58,13 +62,14 @@ from dec.projection import (
     HodgeDecomposer,
     HodgeDecomposition,
     InnerProduct,
+    LazyPotential,
     OperatorRange,
 )
 from dec.solvers import SingularSPDSolver, default_backend
 from hodge import operators as ops
 
-__all__ = ["BOUNDARY_CONDITIONS", "INNER_PRODUCTS", "Decomposer", "Decomposition", "decompose",
-           "face_mass_weights"]
+__all__ = ["BOUNDARY_CONDITIONS", "DIV_FREE_MODES", "INNER_PRODUCTS", "Decomposer",
+           "Decomposition", "decompose", "face_mass_weights"]
 
 #: Relative normal component of an input field above which a warning is emitted.
 TANGENT_WARN = 1e-8
@@ -77,6 +82,12 @@ BOUNDARY_CONDITIONS = ("tangential", "normal")
 #: Named inner products of face fields: ``"area"`` is the report's :math:`M_X`; the others
 #: transfer the vertex Hodge star of that kind from :mod:`dec.metric` to the faces.
 INNER_PRODUCTS = ("area", "barycentric", "circumcentric", "galerkin")
+#: How the divergence-free part is computed: ``"complement"`` (default) as
+#: :math:`x - G_V f - H c` (the parts are M-orthogonal and fill the field space), its
+#: potential ``g`` solved only when ``result.g`` is read (the edge Laplacian factored then);
+#: ``"solve"``: :math:`JG_E g` with :math:`L_E g = C x` for every field (the report's
+#: formulas; ``h`` is then the remainder :math:`x - G_V f - JG_E g`).
+DIV_FREE_MODES = ("complement", "solve")
 #: Columns per block of the Poisson solves that remove the exact parts of the cocycle fields.
 BASIS_BLOCK = 16
 #: Random unit probes of the M-orthonormality of the harmonic basis, and the largest error
@@ -253,6 +264,10 @@ class Decomposer(HodgeDecomposer):
     inner_product : str or (m,) array, default "area"
         Inner product of face fields (:func:`face_mass_weights`): ``"area"`` (the report's
         :math:`M_X`), a Hodge-star kind of :mod:`dec.metric`, or positive face weights.
+    div_free : {"complement", "solve"}, default "complement"
+        :data:`DIV_FREE_MODES`: the divergence-free part as :math:`x - G_V f - H c` with
+        ``g`` (and the :math:`L_E` factor) solved only when ``result.g`` is read, or
+        :math:`JG_E g` from the edge solve of every field (docs/explicit.md).
 
     Raises
     ------
@@ -266,8 +281,13 @@ class Decomposer(HodgeDecomposer):
     harmonic_from = "remainder"
 
     def __init__(self, V, F, *, backend: str | None = None, tree: str = "bfs",
-                 inner_product="area", boundary: str = "tangential") -> None:
+                 inner_product="area", boundary: str = "tangential",
+                 div_free: str = "complement") -> None:
         t0 = time.perf_counter()
+        if div_free not in DIV_FREE_MODES:
+            raise ValueError(f"div_free must be one of {', '.join(DIV_FREE_MODES)}, got "
+                             f"{div_free!r}")
+        self.div_free = div_free
         V = as_points(V, "V", dim=3)
         F = as_index_array(F, "F", width=3)
         if len(F) == 0:
@@ -418,7 +438,8 @@ class Decomposer(HodgeDecomposer):
             OperatorRange("div_free", JG, adjoint=C, normal_matrix=LE,
                           solver=lambda N: _MeshSolver(N, le, backend, self._shape_report),
                           inner=self.inner_product, potential="g", timings=self.timings,
-                          timing_key="factor_L_E", residual_scale="lazy"),
+                          timing_key="factor_L_E", residual_scale="lazy",
+                          complement=self.div_free == "complement"),
         ]
 
     @cached_property
@@ -544,13 +565,26 @@ class Decomposer(HodgeDecomposer):
         succeeded (so the kernels are exactly those constants), and the number of cocycles."""
         expected = self.topology["expected_harmonic_dim"]
         rng_V, rng_E = self.core.ranges
-        solver_V, solver_E = self._solver_V, self._solver_E          # factor once
+        solver_V = self._solver_V                                     # factor once
+        if not rng_E.complement:
+            self._solver_E  # noqa: B018 - factor now (timed as factor_L_E)
         with self._timed("harmonic_basis"):
             W, method = self._cocycles()
             H, probe = self._orthonormal_harmonic_fields(W, rng_V, solver_V)
         m = len(self.F)
         rank_G = rng_V.A.shape[1] - solver_V.n_blocks
-        rank_JG = rng_E.A.shape[1] - solver_E.n_blocks
+        if rng_E.factored:
+            rank_JG = rng_E.A.shape[1] - self._solver_E.n_blocks
+            how_JG = "pinned factorisations"
+        else:
+            # ker JG_E = the constants of the closed components (a nonconforming P1 function
+            # with zero gradient on every face is constant on each component; on a component
+            # with boundary, g = 0 on its boundary edges or the boundary vertices' f = 0 make
+            # the other kernel trivial)
+            labels = self._free["edge_labels"]
+            rank_JG = rng_E.A.shape[1] - len(np.unique(labels[labels >= 0]))
+            how_JG = ("G_V from its pinned factorisation, JG_E from its kernel, the constants "
+                      "of each closed component (L_E not factored)")
         count = 2 * m - rank_G - rank_JG
         source = ("gudhi b1 (Z/2) of the surface" if self.boundary == "tangential"
                   or not self.surface_boundary.n_loops else
@@ -560,8 +594,7 @@ class Decomposer(HodgeDecomposer):
             checks=(
                 Check("kernel count 2|F| - rank G_V - rank JG_E", int(count), expected,
                       passed=int(count) == expected,
-                      detail=f"rank G_V = {rank_G}, rank JG_E = {rank_JG} (pinned "
-                             "factorisations)"),
+                      detail=f"rank G_V = {rank_G}, rank JG_E = {rank_JG} ({how_JG})"),
                 Check("cocycles (cohomology generators)", int(W.shape[1]), expected,
                       passed=W.shape[1] == expected),
                 Check("M-orthonormality of the basis (random probes)", probe,
@@ -660,8 +693,9 @@ class Decomposer(HodgeDecomposer):
         out["boundary_residual"] = self._boundary_residual(harmonic, x)
         sc = self.complex
         out.update({
-            "poisson_incompatibility": max(self._solver_V.last_incompatibility,
-                                           self._solver_E.last_incompatibility),
+            "poisson_incompatibility": max(r.solver.last_incompatibility
+                                           for r in self.core.ranges if r.factored),
+            "div_free_from": self.div_free,
             "reoriented_faces": self.reoriented_faces,
             "unreferenced_vertices": self.unreferenced_vertices,
             "length_scale": self.length_scale,
@@ -718,14 +752,23 @@ class Decomposer(HodgeDecomposer):
             # weight / length^2 (M^-1 C^T g)
             factor = self.length_scale if key == "f" else \
                 self._weight_scale / self.length_scale
-            p = potentials[key] if factor == 1.0 else potentials[key] * factor
-            if len(idx) == n:
-                full[key] = p
-            else:                                      # zero on the constrained unknowns
-                full[key] = np.zeros(n)
-                full[key][idx] = p
+            full[key] = _full_potential(potentials[key], factor, idx, n)
         return Decomposition({k: p.reshape(m, 3) for k, p in parts.items()}, full,
                              remainder.reshape(m, 3), report)
+
+
+def _full_potential(p, factor: float, idx: np.ndarray, n: int):
+    """A potential on its free unknowns ``idx`` scaled by ``factor`` and extended by zero to
+    all ``n`` (a lazy potential gets the same as a transform, applied when it is solved)."""
+    if isinstance(p, LazyPotential):
+        return p.then(lambda q: _full_potential(q, factor, idx, n))
+    if factor != 1.0:
+        p = p * factor
+    if len(idx) == n:
+        return p
+    out = np.zeros(n)                                   # zero on the constrained unknowns
+    out[idx] = p
+    return out
 
 
 class MeshConditionError(ValueError):

@@ -106,7 +106,7 @@ def test_one_report_type_strict_json_and_mapping():
         "kernel count 2|F| - rank G_V - rank JG_E"}
     assert rep["harmonic_dim"] == rep.harmonic_dim == 2 and set(rep) == set(d)
     assert d["solvers"]["curl_free"]["backend"] == rep.backend
-    assert {"factor_L_V", "factor_L_E", "solve", "certificate"} <= set(rep.timings)
+    assert {"factor_L_V", "solve", "certificate"} <= set(rep.timings)
     with pytest.raises(AttributeError, match="no part or potential"):
         _ = res.bogus
 
@@ -142,18 +142,25 @@ class _GradientInstead(Decomposer):
         return HarmonicSpace(B, s.expected_dim, s.expected_source, s.method, s.checks)
 
 
+@pytest.mark.parametrize("div_free", ["complement", "solve"])
 @pytest.mark.parametrize("cls, supplied", [(_DropOne, 1), (_GradientInstead, 2)])
-def test_certificate_fails_on_a_wrong_harmonic_space(cls, supplied):
+def test_certificate_fails_on_a_wrong_harmonic_space(cls, supplied, div_free):
     V, F = P.torus()
-    dcp = cls(V, F)
+    dcp = cls(V, F, div_free=div_free)
     res = dcp.decompose(random_tangent_field(V, F))
     cert = res.report.certificate
     assert not cert.passed and cert.status == "FAIL" and not res.report.passed
     assert cert.expected_dim == 2 and cert.found_dim == 1 and cert.supplied_dim == supplied
     assert res.report["harmonic_status"] == "FAIL" and res.report.harmonic_dim == 1
     assert "found" in cert.failures()[0]
-    # the unexplained part shows: the parts no longer sum with the certified harmonic space
-    assert res.report.reconstruction_residual > 1e-3
+    if div_free == "solve":
+        # the unexplained part shows: the parts no longer sum with the certified space
+        assert res.report.reconstruction_residual > 1e-3
+    else:
+        # the divergence-free part is the complement: the missing harmonic direction lands in
+        # it, off Im JG_E (seen against the edge solve, made here on purpose)
+        jg = (dcp.JG_E @ res.g).reshape(-1, 3)
+        assert np.linalg.norm(jg - res.div_free) > 1e-3 * np.linalg.norm(res.div_free)
     if cls is _GradientInstead:                 # the gradient direction was measured, O(1)
         assert max(cert.range_residuals) > 0.5
 
@@ -368,3 +375,55 @@ def test_topology_lists_the_loop_of_a_moebius_band(tmp_path, capsys):
     assert main(["topology", str(path), "--json"]) == 0
     rep = json.loads(capsys.readouterr().out)
     assert rep["boundary_loops"] == 1 and len(rep["loops"]) == 1 and rep["loops"][0]["length"] > 0
+
+
+# ---------------------------------------------------------------- complement part (issue 13)
+class _CoGradientInstead(Decomposer):
+    """Broken: a rotated gradient (a field of Im JG_E) in place of one harmonic field."""
+
+    def _build_harmonic_space(self):
+        s = super()._build_harmonic_space()
+        B = np.asarray(s.basis).copy()
+        g = np.random.default_rng(2).standard_normal(self.complex.n_simplices(1))
+        B[:, 0] = self.JG_E @ g
+        return HarmonicSpace(B, s.expected_dim, s.expected_source, s.method, s.checks)
+
+
+@pytest.mark.parametrize("div_free", ["complement", "solve"])
+def test_certificate_sees_a_co_gradient_without_the_edge_factor(div_free):
+    """With the divergence-free part a complement, L_E is not factored, and the certificate
+    measures a direction's component in Im JG_E by its curl (relative adjoint residual): a
+    co-gradient taken as harmonic still fails, as it does with the edge solve."""
+    V, F = P.torus()
+    dcp = _CoGradientInstead(V, F, div_free=div_free)
+    cert = dcp.certificate
+    assert dcp.core.ranges[1].factored == (div_free == "solve")
+    assert not cert.passed and cert.found_dim == 1 and cert.supplied_dim == 2
+    assert max(cert.range_residuals) > 1e-3
+    good = Decomposer(V, F, div_free=div_free).certificate
+    assert good.passed and max(good.range_residuals) < 1e-12
+
+
+class _WrongPotential(Decomposer):
+    """Broken: the curl-free solve returns 0.9 of the potential."""
+
+    def _build_ranges(self):
+        ranges = super()._build_ranges()
+        rng = ranges[0]
+        project = rng.project
+
+        def wrong(x):
+            p, f = project(x)
+            return 0.9 * p, 0.9 * f
+        rng.project = wrong
+        return ranges
+
+
+def test_complement_residual_fails_on_a_wrong_curl_free_part():
+    V, F = P.torus()
+    res = _WrongPotential(V, F).decompose(random_tangent_field(V, F))
+    rep = res.report
+    assert rep.certificate.passed                      # the harmonic space is right
+    assert rep["complement_residual"] > 1e-3 and not rep.passed and rep["status"] == "FAIL"
+    ok = Decomposer(V, F).decompose(random_tangent_field(V, F)).report
+    assert ok["complement_residual"] < 1e-12 and ok.passed

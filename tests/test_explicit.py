@@ -26,13 +26,15 @@ MESHES = {
 }
 
 
+@pytest.mark.parametrize("div_free", ["complement", "solve"])
 @pytest.mark.parametrize("name", sorted(MESHES))
-def test_random_field_parts_orthogonal_and_sum(name):
+def test_random_field_parts_orthogonal_and_sum(name, div_free):
     build, genus = MESHES[name]
     V, F = build()
     v = random_tangent_field(V, F)
-    res = decompose(V, F, v)
+    res = decompose(V, F, v, div_free=div_free)
     rep = res.report
+    assert rep["div_free_from"] == div_free
     assert rep["genus"] == genus
     assert rep["expected_harmonic_dim"] == rep["harmonic_dim"] == 2 * genus
     assert rep["betti"] == [1, 2 * genus, 1]
@@ -44,7 +46,40 @@ def test_random_field_parts_orthogonal_and_sum(name):
     assert rep["harmonic_residual"] < 1e-8
     if genus == 0:
         assert np.abs(res.harmonic).max() < 1e-8 * np.abs(v).max()
-    assert set(rep["timings"]) >= {"operators", "factor_L_V", "factor_L_E", "solve"}
+    assert set(rep["timings"]) >= {"operators", "factor_L_V", "solve"}
+    # the edge Laplacian is factored only when its solve is asked for
+    assert ("factor_L_E" in rep["timings"]) == (div_free == "solve")
+    if div_free == "complement":
+        assert rep["complement_residual"] < 1e-10
+        assert res.lazy_potentials == ["g"]
+    # g, solved now if it was not: JG_E g is the divergence-free part
+    jg = (res_op := Decomposer(V, F)).JG_E @ res.g
+    np.testing.assert_allclose(jg.reshape(-1, 3), res.div_free,
+                               atol=1e-9 * np.abs(v).max())
+    assert res.lazy_potentials == [] and res_op is not None
+
+
+@pytest.mark.parametrize("name", ["torus", "genus2"])
+def test_div_free_complement_equals_edge_solve(name):
+    """The divergence-free part as x - G_V f - H c equals JG_E g from the edge solve, and so do
+    the other parts and the potentials, to round-off."""
+    V, F = MESHES[name][0]()
+    v = random_tangent_field(V, F, seed=3)
+    a = Decomposer(V, F).decompose(v)
+    b = Decomposer(V, F, div_free="solve").decompose(v)
+    scale = np.abs(v).max()
+    for part in ("curl_free", "div_free", "harmonic"):
+        np.testing.assert_allclose(a.parts[part], b.parts[part], atol=1e-11 * scale)
+    np.testing.assert_allclose(a.f, b.f, atol=1e-11 * np.abs(b.f).max())
+    np.testing.assert_allclose(a.g, b.g, atol=1e-10 * np.abs(b.g).max())
+    np.testing.assert_allclose(a.report["harmonic_coefficients"],
+                               b.report["harmonic_coefficients"], atol=1e-11 * scale)
+
+
+def test_div_free_mode_checked():
+    V, F = P.torus()
+    with pytest.raises(ValueError, match="div_free must be one of"):
+        Decomposer(V, F, div_free="edge")
 
 
 def test_known_answer_recovered():
