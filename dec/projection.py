@@ -279,7 +279,8 @@ class OperatorRange(Range):
                  adjoint=None, normal_matrix=None, potential: str | None = None,
                  residual_scale: bool = False, timings: dict | None = None,
                  timing_key: str | None = None, complement: bool = False) -> None:
-        self.name, self.A, self.potential = name, sp.csr_matrix(A), potential
+        self.name, self.potential = name, potential
+        self._A = A
         self.complement = bool(complement)
         self.timing_key = timing_key or f"factor_{name}"
         self._adjoint, self._normal = adjoint, normal_matrix
@@ -288,17 +289,26 @@ class OperatorRange(Range):
         self._timings = timings if timings is not None else {}
 
     @cached_property
+    def A(self) -> sp.csr_matrix:
+        """The operator (``A``, ``adjoint`` and ``normal_matrix`` may be given as callables
+        that make them: a complement range's ``A`` and ``N`` are then built only if its
+        potential is asked for)."""
+        return sp.csr_matrix(self._A() if callable(self._A) else self._A)
+
+    @cached_property
     def adjoint(self) -> sp.csr_matrix:
         r""":math:`A^T M` (``p x n``)."""
         if self._adjoint is not None:
-            return sp.csr_matrix(self._adjoint)
+            a = self._adjoint
+            return sp.csr_matrix(a() if callable(a) else a)
         return sp.csr_matrix(self.A.T @ self._inner.matrix)
 
     @cached_property
     def normal_matrix(self) -> sp.csr_matrix:
         r""":math:`N = A^T M A`."""
         if self._normal is not None:
-            return sp.csr_matrix(self._normal)
+            n = self._normal
+            return sp.csr_matrix(n() if callable(n) else n)
         return sp.csr_matrix(self.adjoint @ self.A)
 
     @cached_property

@@ -387,8 +387,18 @@ class Decomposer(HodgeDecomposer):
     def _operators(self) -> dict:
         with self._timed("operators"):
             # straight into CSR from per-face data (hodge.operators.assemble): 5.7 s of
-            # sparse products and conversions at 1e6 faces before
-            return ops.assemble(self.complex, self._V, self.F, self._weights)
+            # sparse products and conversions at 1e6 faces before; JG_E and L_E only on
+            # first use (timed as operators_edge) when div_free is a complement
+            out = _Operators(ops.assemble(self.complex, self._V, self.F, self._weights,
+                                          edge=False))
+            out.make_edge = lambda: self._edge_operators(out["C"])
+            if self.div_free == "solve":
+                out["JG_E"]  # noqa: B018
+            return out
+
+    def _edge_operators(self, C) -> dict:
+        with self._timed("operators_edge"):
+            return ops.edge_operators(C, self._weights)
 
     @cached_property
     def surface_boundary(self):
@@ -427,9 +437,13 @@ class Decomposer(HodgeDecomposer):
         G = o["G_V"] if full_v else o["G_V"][:, fv]
         D = o["D"] if full_v else o["D"][fv]
         LV = o["L_V"] if full_v else o["L_V"][fv][:, fv]
-        JG = o["JG_E"] if full_e else o["JG_E"][:, fe]
         C = o["C"] if full_e else o["C"][fe]
-        LE = o["L_E"] if full_e else o["L_E"][fe][:, fe]
+
+        def JG():                       # made on first use (a complement range: for g)
+            return o["JG_E"] if full_e else o["JG_E"][:, fe]
+
+        def LE():
+            return o["L_E"] if full_e else o["L_E"][fe][:, fe]
         return [
             OperatorRange("curl_free", G, adjoint=D, normal_matrix=LV,
                           solver=lambda N: _MeshSolver(N, lv, backend, self._shape_report),
@@ -573,8 +587,9 @@ class Decomposer(HodgeDecomposer):
             H, probe = self._orthonormal_harmonic_fields(W, rng_V, solver_V)
         m = len(self.F)
         rank_G = rng_V.A.shape[1] - solver_V.n_blocks
+        n_edges = rng_E.adjoint.shape[0]                      # the free edge unknowns
         if rng_E.factored:
-            rank_JG = rng_E.A.shape[1] - self._solver_E.n_blocks
+            rank_JG = n_edges - self._solver_E.n_blocks
             how_JG = "pinned factorisations"
         else:
             # ker JG_E = the constants of the closed components (a nonconforming P1 function
@@ -582,7 +597,7 @@ class Decomposer(HodgeDecomposer):
             # with boundary, g = 0 on its boundary edges or the boundary vertices' f = 0 make
             # the other kernel trivial)
             labels = self._free["edge_labels"]
-            rank_JG = rng_E.A.shape[1] - len(np.unique(labels[labels >= 0]))
+            rank_JG = n_edges - len(np.unique(labels[labels >= 0]))
             how_JG = ("G_V from its pinned factorisation, JG_E from its kernel, the constants "
                       "of each closed component (L_E not factored)")
         count = 2 * m - rank_G - rank_JG
@@ -769,6 +784,19 @@ def _full_potential(p, factor: float, idx: np.ndarray, n: int):
     out = np.zeros(n)                                   # zero on the constrained unknowns
     out[idx] = p
     return out
+
+
+class _Operators(dict):
+    """The explicit operators by name; ``JG_E`` and ``L_E`` are made on first access by
+    ``make_edge()`` (a complement divergence-free part needs them only for ``g``)."""
+
+    make_edge = None
+
+    def __missing__(self, key):
+        if key in ("JG_E", "L_E") and self.make_edge is not None:
+            self.update(self.make_edge())
+            return self[key]
+        raise KeyError(key)
 
 
 class MeshConditionError(ValueError):

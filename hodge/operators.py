@@ -99,7 +99,7 @@ def curl(sc: SimplicialComplex, V: np.ndarray) -> sp.csr_matrix:
 
 
 def assemble(sc: SimplicialComplex, V: np.ndarray, F: np.ndarray,
-             weights: np.ndarray) -> dict[str, sp.csr_matrix]:
+             weights: np.ndarray, edge: bool = True) -> dict[str, sp.csr_matrix]:
     r"""Every operator of the explicit decomposition for face weights :math:`w_t` (the
     inner product :math:`M = \operatorname{diag}(w_t I_3)`), with the gradients of the hat
     functions computed once and no COO sorts:
@@ -114,17 +114,28 @@ def assemble(sc: SimplicialComplex, V: np.ndarray, F: np.ndarray,
 
     At 1e6 faces (2 cores, loaded): 1.2 s instead of 1.7 s for the products and conversions
     of before; the gradients are 0.6 s of it.
+    ``edge=False`` leaves out ``JG_E`` and ``L_E`` (:func:`edge_operators` makes them), which
+    a decomposition whose divergence-free part is a complement needs only for ``g``.
     """
     n = sc.n_simplices(0)
     w3 = np.repeat(np.asarray(weights, dtype=np.float64), 3)
     G = gradient(V, F, n, g=barycentric_gradients(V, F))
     C = curl(sc, V)
-    JG = C.T.tocsr()                                           # rows 3t + c
-    JG.data *= (1.0 / w3)[np.repeat(np.arange(len(w3)), np.diff(JG.indptr))]
     D = G.T.tocsr()
     D.data *= w3[D.indices]
-    return {"G_V": G, "C": C, "JG_E": JG, "D": D, "L_V": (D @ G).tocsr(),
-            "L_E": (C @ JG).tocsr()}
+    out = {"G_V": G, "C": C, "D": D, "L_V": (D @ G).tocsr()}
+    if edge:
+        out.update(edge_operators(C, weights))
+    return out
+
+
+def edge_operators(C: sp.csr_matrix, weights: np.ndarray) -> dict[str, sp.csr_matrix]:
+    r"""``JG_E`` :math:`= M^{-1} C^T` (the transpose of the curl, entries scaled) and
+    ``L_E = C JG_E`` for face weights :math:`w_t`."""
+    w3 = np.repeat(np.asarray(weights, dtype=np.float64), 3)
+    JG = C.T.tocsr()                                           # rows 3t + c
+    JG.data *= (1.0 / w3)[np.repeat(np.arange(len(w3)), np.diff(JG.indptr))]
+    return {"JG_E": JG, "L_E": (C @ JG).tocsr()}
 
 
 def rotated_edge_gradient(sc: SimplicialComplex, V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
