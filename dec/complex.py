@@ -40,6 +40,7 @@ lexicographic position; keys sort like the simplices and are below ``n_{j-1} * n
 from __future__ import annotations
 
 import itertools
+from collections import OrderedDict
 from functools import cached_property
 
 import numpy as np
@@ -64,16 +65,50 @@ _is_prime = is_prime   # former private name, kept for old imports
 
 
 def _sort_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Sort each row; return sorted rows and the parity sign (+1/-1) of the permutation."""
+    """Sort each row; return sorted rows and the parity sign (+1/-1) of the permutation.
+
+    Rows of up to 6 entries go through a bubble-sort network of column compare-exchanges
+    (each exchange is one transposition, so the parity is the number of exchanges mod 2);
+    wider rows through an argsort and the parity of its number of inversions. For a row with
+    a repeated entry the sign is meaningless (such rows are refused by the caller).
+    """
+    k = rows.shape[1]
+    if k <= 6:
+        cols = [np.ascontiguousarray(rows[:, i]) for i in range(k)]
+        odd = np.zeros(rows.shape[0], dtype=bool)
+        for p in range(k - 1):
+            for i in range(k - 1 - p):
+                a, b = cols[i], cols[i + 1]
+                swap = a > b
+                odd ^= swap
+                cols[i], cols[i + 1] = np.minimum(a, b), np.maximum(a, b)
+        sorted_rows = np.stack(cols, axis=1) if k else rows.copy()
+        return sorted_rows, np.where(odd, -1, 1).astype(np.int8)
     order = np.argsort(rows, axis=1, kind="stable")
     sorted_rows = np.take_along_axis(rows, order, axis=1)
     # parity of each permutation = parity of its number of inversions
-    k = rows.shape[1]
     inv = np.zeros(rows.shape[0], dtype=np.int64)
     for i, j in itertools.combinations(range(k), 2):
         inv += order[:, i] > order[:, j]
     sign = np.where(inv % 2 == 0, 1, -1).astype(np.int8)
     return sorted_rows, sign
+
+def _sorted_order(keys: np.ndarray, bound: int) -> tuple[np.ndarray, np.ndarray]:
+    """Stable sort of non-negative int64 keys below ``bound``: ``(order, keys[order])``.
+
+    When the key and its position fit in 63 bits together, one ``np.sort`` of
+    ``key << b | position`` (values, not an argsort: several times faster) gives both; ties
+    come out in position order, as a stable argsort would give them.
+    """
+    n = len(keys)
+    ib = max(1, (n - 1).bit_length())
+    if max(1, (int(bound) - 1).bit_length()) + ib <= 63:
+        packed = keys << ib
+        packed |= np.arange(n, dtype=np.int64)
+        packed.sort()
+        return packed & ((1 << ib) - 1), packed >> ib
+    order = np.argsort(keys, kind="stable")
+    return order, keys[order]
 
 
 class SimplicialComplex:
@@ -126,17 +161,21 @@ class SimplicialComplex:
         self._rows: list[np.ndarray] = [rows0.reshape(-1, 1)]   # vertex rows per level
         self._keys: list[np.ndarray] = [rows0]       # sorted keys per level
         self._lex2store: list[np.ndarray | None] = [None]
+        self._boundary_cache: dict[tuple[int, bool], sp.csr_matrix] = {}
         n = self._dim
+        # _tables[j][k]: (m_j, C(j+1, k+1)) index of the k-face of each given j-simplex, one
+        # column per local vertex subset in itertools.combinations order (level 0: the rows)
+        self._tables: dict[int, dict[int, np.ndarray]] = {j: {0: g} for j, g in given.items()}
+        # _rep[k]: for each stored k-simplex, the candidate it was first seen as (see _parts)
+        self._rep: list[np.ndarray | None] = [None]
         for k in range(1, n + 1):
-            cands = [g[:, list(c)] for j, g in given.items() if j >= k
-                     for c in itertools.combinations(range(j + 1), k + 1)]
-            cand = np.concatenate(cands, axis=0)
-            keys = self._make_keys(k, cand)
+            parts = self._parts(k)
+            keys = np.concatenate([
+                (self._tables[j][k - 1][:, pre] * self._N + given[j][:, last]).reshape(-1)
+                for j, _, _, pre, last in parts])
+            order, skeys = _sorted_order(keys, len(self._keys[k - 1]) * self._N)
             if k == n and top_rows_input:
                 top = given[n]
-                tkeys = keys[: len(top)]
-                order = np.argsort(tkeys, kind="stable")
-                skeys = tkeys[order]
                 dup = np.nonzero(skeys[1:] == skeys[:-1])[0]
                 if dup.size:
                     a, b = sorted((int(order[dup[0]]), int(order[dup[0] + 1])))
@@ -146,20 +185,48 @@ class SimplicialComplex:
                 self._rows.append(top)
                 self._keys.append(skeys)
                 self._lex2store.append(order)
-            else:
-                ukeys, first = np.unique(keys, return_index=True)
-                self._rows.append(cand[first])
-                self._keys.append(ukeys)
-                self._lex2store.append(None)
+                self._rep.append(None)
+                break
+            new = np.empty(len(skeys), dtype=bool)
+            new[:1] = True
+            np.not_equal(skeys[1:], skeys[:-1], out=new[1:])
+            rank = np.cumsum(new) - 1
+            inv = np.empty(len(keys), dtype=np.int64)
+            inv[order] = rank
+            rep = order[new]
+            for j, start, C, _, _ in parts:
+                if j > k:
+                    self._tables[j][k] = inv[start: start + len(given[j]) * C].reshape(-1, C)
+            ukeys = skeys[new]
+            # a key is (rank of the first k vertices) * N + last vertex: the rows follow
+            prefix, last = np.divmod(ukeys, self._N)
+            rows = np.empty((len(ukeys), k + 1), dtype=np.int64)
+            rows[:, :k] = self._rows[k - 1][prefix]
+            rows[:, k] = last
+            if k == n - 1 and top_rows_input:
+                # the codimension-1 faces of the input rows, sorted by (face, top simplex):
+                # the CSR matrix of boundary(n) without a further sort
+                m = len(given[n])
+                sign = np.array([(-1.0) ** (n - c) for c in range(n + 1)])
+                indptr = np.append(np.nonzero(new)[0], len(new))
+                B = sp.csr_matrix((sign[order % (n + 1)], order // (n + 1), indptr),
+                                  shape=(len(rep), m))
+                B.sort_indices()
+                self._boundary_cache[(n, False)] = B
+            self._rows.append(rows)
+            self._keys.append(ukeys)
+            self._lex2store.append(None)
+            self._rep.append(rep)
         for r in self._rows:
             r.setflags(write=False)
         if orientation is None:
             orientation = np.ones(len(self._rows[n]), dtype=np.int8)
         orientation.setflags(write=False)
         self._orientation = orientation
-        self._boundary_cache: dict[tuple[int, bool], sp.csr_matrix] = {}
         self._betti_cache: dict[int, list[int]] = {}
         self._components: tuple[int, np.ndarray] | None = None
+        # metric operators per coordinate digest (dec.metric: stars, Laplacians)
+        self._metric_cache: OrderedDict = OrderedDict()
         self._points = None
         if points is not None:
             pts = as_points(points, "points")
@@ -263,6 +330,45 @@ class SimplicialComplex:
                 row = int(np.nonzero(rep)[0][0])
                 raise ValueError(f"{name} row {row} repeats a vertex: {srt[row].tolist()}; "
                                  "a simplex needs distinct vertices (remove degenerate rows)")
+
+    def _parts(self, k: int) -> list[tuple[int, int, int, np.ndarray, np.ndarray]]:
+        """Candidates of level k: for each given dimension ``j >= k``, ``(j, start, C, pre,
+        last)``. The candidates of ``given[j]`` are its ``C = C(j+1, k+1)`` local vertex
+        subsets (itertools.combinations order), candidate ``start + r * C + c`` being subset
+        ``c`` of row ``r``; ``pre[c]`` is the column of the subset's first k vertices in
+        ``_tables[j][k-1]`` and ``last[c]`` its last local vertex."""
+        out, start = [], 0
+        for j in sorted(self._given):
+            if j < k:
+                continue
+            combos = list(itertools.combinations(range(j + 1), k + 1))
+            col = {c: i for i, c in enumerate(itertools.combinations(range(j + 1), k))}
+            pre = np.array([col[c[:-1]] for c in combos], dtype=np.int64)
+            last = np.array([c[-1] for c in combos], dtype=np.int64)
+            out.append((j, start, len(combos), pre, last))
+            start += len(self._given[j]) * len(combos)
+        return out
+
+    def _top_faces(self, k: int) -> np.ndarray:
+        """(n_dim, C(dim+1, k+1)) int64 index of every k-face of every top simplex (rows in
+        the order of ``simplices(dim)``, one column per local vertex subset in
+        itertools.combinations order of the sorted vertices). Read-only, cached. Used by the
+        metric operators and the manifold checks instead of looking the faces up."""
+        cache = self.__dict__.setdefault("_top_faces_cache", {})
+        if k not in cache:
+            n = self._dim
+            if k == n:
+                out = np.arange(self.n_simplices(n), dtype=np.int64).reshape(-1, 1)
+            elif k == 0:
+                out = self._rows[n]
+            else:
+                out = self._tables[n][k]
+                if self._rep[n] is not None:    # stored top rows: the first candidate of each
+                    out = out[self._rep[n]]
+            out = np.ascontiguousarray(out)
+            out.setflags(write=False)
+            cache[k] = out
+        return cache[k]
 
     # ------------------------------------------------------------------ keys and lookup
     def _lex_rank(self, k: int, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -424,8 +530,9 @@ class SimplicialComplex:
     @cached_property
     def is_pure(self) -> bool:
         """True if every simplex is a face of a top-dimensional simplex."""
-        return self._dim == 0 or all(
-            (self.coface_count(k) > 0).all() for k in range(self._dim))
+        if self._dim == 0 or list(self._given) == [self._dim]:
+            return True        # built from top simplices only: every face is a face of one
+        return all((self.coface_count(k) > 0).all() for k in range(self._dim))
 
     # ------------------------------------------------------------------ boundary operators
     def boundary(self, k: int, *, oriented: bool = False) -> sp.csr_matrix:
@@ -440,26 +547,39 @@ class SimplicialComplex:
         oriented = bool(oriented and k == self._dim)
         key = (k, oriented)
         if key not in self._boundary_cache:
-            if k == 0:
+            if oriented:
+                B = self.boundary(k).copy()
+                B.data *= self._orientation[B.indices]
+            elif k == 0:
                 B = sp.csr_matrix((0, self.n_simplices(0)), dtype=np.float64)
             else:
-                S = self._rows[k]
-                m = len(S)
-                rows, cols, vals = [], [], []
-                for i in range(k + 1):
-                    face = np.delete(S, i, axis=1)       # sorted rows stay sorted
-                    rows.append(self._find(k - 1, face))
-                    cols.append(np.arange(m))
-                    vals.append(np.full(m, (-1.0) ** i))
-                vals = np.concatenate(vals)
-                cols = np.concatenate(cols)
-                if oriented:
-                    vals = vals * self._orientation[cols]
-                B = sp.csr_matrix((vals, (np.concatenate(rows), cols)),
+                R = self._face_rows(k)                      # (n_k, k+1), column i: sigma \ v_i
+                m = len(R)
+                # entries in column order: the CSR conversion keeps each row's columns sorted
+                vals = np.tile((-1.0) ** np.arange(k + 1), m)
+                cols = np.repeat(np.arange(m), k + 1)
+                B = sp.csr_matrix((vals, (R.reshape(-1), cols)),
                                   shape=(self.n_simplices(k - 1), m))
                 B.sort_indices()
             self._boundary_cache[key] = B
         return self._boundary_cache[key]
+
+    def _face_rows(self, k: int) -> np.ndarray:
+        """(n_k, k+1) int64: column i is the index of the face sigma minus its i-th (sorted)
+        vertex, for every stored k-simplex sigma (k >= 1), from the face tables (no lookup)."""
+        if self._rep[k] is None:             # the input top rows (k == dim)
+            # combinations(range(k + 1), k) lists "all but vertex i" at position k - i
+            return self._tables[k][k - 1][:, [k - i for i in range(k + 1)]]
+        rep = self._rep[k]
+        out = np.empty((len(rep), k + 1), dtype=np.int64)
+        for j, start, C, _, _ in self._parts(k):
+            col = {c: i for i, c in enumerate(itertools.combinations(range(j + 1), k))}
+            faceid = np.array([[col[c[:i] + c[i + 1:]] for i in range(k + 1)]
+                               for c in itertools.combinations(range(j + 1), k + 1)])
+            sel = np.nonzero((rep >= start) & (rep < start + len(self._given[j]) * C))[0]
+            q = rep[sel] - start
+            out[sel] = self._tables[j][k - 1][(q // C)[:, None], faceid[q % C]]
+        return out
 
     def d(self, k: int) -> sp.csr_matrix:
         r"""Coboundary :math:`d_k = \partial_{k+1}^T`, shape ``(n_{k+1}, n_k)``, CSR float64.
@@ -805,8 +925,10 @@ class SimplicialComplex:
             if self._dim == 0:
                 ncomp, labels = n0, np.arange(n0)
             else:
-                E = abs(self.boundary(1))
-                ncomp, labels = csgraph.connected_components((E @ E.T).tocsr(), directed=False)
+                E = self._rows[1]
+                G = sp.csr_matrix((np.ones(len(E), dtype=np.int8), (E[:, 0], E[:, 1])),
+                                  shape=(n0, n0))
+                ncomp, labels = csgraph.connected_components(G, directed=False)
             labels.setflags(write=False)
             self._components = (int(ncomp), labels)
         return self._components
@@ -877,35 +999,42 @@ class SimplicialComplex:
 
     def _star_components(self, j: int) -> np.ndarray:
         """For each j-simplex, the number of components of its star (top simplices around it,
-        adjacent through codimension-1 faces that contain it)."""
+        adjacent through codimension-1 faces that contain it).
+
+        The nodes are the corners ``(t, s)``: top simplex ``t`` with its local j-face ``s``
+        (node ``t * C + s``, ``C = C(n+1, j+1)``). An interior codimension-1 face shared by
+        ``t1`` and ``t2`` joins the corners of its j-faces in both: its q-th vertex sits at the
+        same local position of the face in each, so the pairs come from a small table per
+        local face, with no lookup. One connected-components pass over all corners; each
+        component lies around one j-simplex, so counting components per simplex is a
+        bincount (no sort). Needs every codimension-1 face in at most 2 top simplices.
+        """
         n = self._dim
-        top = self._rows[n]
-        m = len(top)
-        combos = list(itertools.combinations(range(n + 1), j + 1))
-        C = len(combos)
-        sig = np.stack([self._find(j, top[:, list(c)]) for c in combos], axis=1)  # (m, C)
-        corner_key = sig * m + np.arange(m)[:, None]          # (sigma, tau) -> key
-        flat = corner_key.ravel()
-        order = np.argsort(flat)
-        skeys = flat[order]
-        # interior codim-1 faces and their two cofaces
+        m = self.n_simplices(n)
+        combos_j = list(itertools.combinations(range(n + 1), j + 1))
+        pos_j = {c: i for i, c in enumerate(combos_j)}
+        C = len(combos_j)
+        faces = list(itertools.combinations(range(n + 1), n))    # local codim-1 faces
         Bn = self.boundary(n)
         cc = np.diff(Bn.indptr)
         inner = np.nonzero(cc == 2)[0]
-        t1 = Bn.indices[Bn.indptr[inner]]
-        t2 = Bn.indices[Bn.indptr[inner] + 1]
-        faces = self._rows[n - 1][inner]
+        p = Bn.indptr[inner]
+        t1, t2 = Bn.indices[p].astype(np.int64), Bn.indices[p + 1].astype(np.int64)
+        T = self._top_faces(n - 1)
+        c1 = np.argmax(T[t1] == inner[:, None], axis=1)
+        c2 = np.argmax(T[t2] == inner[:, None], axis=1)
         a_list, b_list = [], []
-        for c in itertools.combinations(range(n), j + 1):
-            s = self._find(j, faces[:, list(c)])
-            a_list.append(order[np.searchsorted(skeys, s * m + t1)])
-            b_list.append(order[np.searchsorted(skeys, s * m + t2)])
+        for Q in itertools.combinations(range(n), j + 1):
+            lut = np.array([pos_j[tuple(f[q] for q in Q)] for f in faces], dtype=np.int64)
+            a_list.append(t1 * C + lut[c1])
+            b_list.append(t2 * C + lut[c2])
         a = np.concatenate(a_list) if a_list else np.zeros(0, dtype=np.int64)
         b = np.concatenate(b_list) if b_list else np.zeros(0, dtype=np.int64)
-        G = sp.csr_matrix((np.ones(len(a)), (a, b)), shape=(m * C, m * C))
-        _, lab = csgraph.connected_components(G, directed=False)
-        pair = np.unique(sig.ravel() * (m * C) + lab)
-        return np.bincount(pair // (m * C), minlength=self.n_simplices(j))
+        G = sp.csr_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(m * C, m * C))
+        ncomp, lab = csgraph.connected_components(G, directed=False)
+        around = np.empty(ncomp, dtype=np.int64)
+        around[lab] = self._top_faces(j).reshape(-1)     # the j-simplex of each component
+        return np.bincount(around, minlength=self.n_simplices(j))
 
     @cached_property
     def is_manifold(self) -> bool:
@@ -960,16 +1089,17 @@ class SimplicialComplex:
         # doubled graph: node t is "t with sign +", node t + m is "t with sign -"
         a = np.concatenate([t1[same], t1[same] + m, t1[~same], t1[~same] + m])
         b = np.concatenate([t2[same], t2[same] + m, t2[~same] + m, t2[~same]])
-        G = sp.csr_matrix((np.ones(len(a)), (a, b)), shape=(2 * m, 2 * m))
-        _, lab2 = csgraph.connected_components(G, directed=False)
+        G = sp.csr_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(2 * m, 2 * m))
+        ncomp2, lab2 = csgraph.connected_components(G, directed=False)
         clash = np.nonzero(lab2[:m] == lab2[m:])[0]
         if clash.size:
             s = self.simplices(n)[clash[0]].tolist()
             return None, (f"the complex is not orientable: no consistent orientation exists "
                           f"around {n}-simplex {s} (e.g. a Moebius strip or Klein bottle)")
-        D = sp.csr_matrix((np.ones(len(t1)), (t1, t2)), shape=(m, m))
-        ndual, lab = csgraph.connected_components(D, directed=False)
-        ref = np.full(ndual, m, dtype=np.int64)
+        # without a clash each piece of the dual graph is two components {t+}, {t-} of the
+        # doubled one: the smaller of the two labels names the piece
+        lab = np.minimum(lab2[:m], lab2[m:])
+        ref = np.full(ncomp2, m, dtype=np.int64)
         np.minimum.at(ref, lab, np.arange(m))
         r_t = ref[lab]
         signs = np.where(lab2[:m] == lab2[r_t], 1, -1) * self._orientation[r_t]
@@ -1095,13 +1225,20 @@ class SimplicialComplex:
         :math:`H^1(K; \\mathbb{R})`; see :func:`dec.cohomology.cohomology_basis`."""
         return _cohomology.cohomology_basis(self, k, **kwargs)
 
-    def star(self, k: int, kind: str = "barycentric"):
+    def star(self, k: int, kind: str = "barycentric", *, points=None):
         """Hodge star of degree ``k`` (needs ``points``); see :func:`dec.metric.star`."""
-        return _metric.star(self, k, kind)
+        return _metric.star(self, k, kind, points=points)
 
-    def laplacian(self, k: int, kind: str = "barycentric"):
+    def laplacian(self, k: int, kind: str = "barycentric", *, points=None):
         """Weak Hodge Laplacian of degree ``k``; see :func:`dec.laplacian.laplacian`."""
-        return _laplacian.laplacian(self, k, kind)
+        return _laplacian.laplacian(self, k, kind, points=points)
+
+    def clear_cache(self) -> None:
+        """Drop the cached metric operators (stars, dual volumes, Laplacians of every
+        coordinate set). They are cached per value of the coordinates (see
+        :mod:`dec.metric`); the combinatorial data (faces, boundary matrices, Betti numbers)
+        is kept."""
+        self._metric_cache.clear()
 
     def summary(self) -> dict:
         """Counts and topology as a plain dict (used by ``hodge topology --json``)."""

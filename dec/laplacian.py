@@ -34,9 +34,8 @@ from dec.metric import (
     StarKind,
     _check_degree,
     _check_kind,
-    _geometry,
-    star,
-    star_inverse,
+    _copy,
+    _Metric,
 )
 
 if TYPE_CHECKING:
@@ -54,8 +53,8 @@ def _symmetric(A) -> sp.csr_matrix:
     return S
 
 
-def laplacian_parts(sc: SimplicialComplex, k: int,
-                    kind: StarKind = "barycentric") -> tuple[sp.csr_matrix, sp.csr_matrix | None]:
+def laplacian_parts(sc: SimplicialComplex, k: int, kind: StarKind = "barycentric", *,
+                    points=None) -> tuple[sp.csr_matrix, sp.csr_matrix | None]:
     r"""The two parts of the weak Hodge Laplacian :math:`L_k` = ``up + down``.
 
     .. math::
@@ -76,6 +75,8 @@ def laplacian_parts(sc: SimplicialComplex, k: int,
     kind : {"barycentric", "circumcentric", "galerkin"}
         Hodge star (:func:`dec.metric.star`). ``"galerkin"`` (Whitney mass matrices) is
         accepted only for ``k = 0``, where the down part is absent.
+    points : (N, d) float array, optional
+        Coordinates to use instead of ``sc.points`` (see :func:`dec.metric.star`).
 
     Returns
     -------
@@ -90,8 +91,15 @@ def laplacian_parts(sc: SimplicialComplex, k: int,
         with a zero entry (not invertible; raised by :func:`dec.metric.star_inverse`); an
         unknown ``kind``; or any error of :func:`dec.metric.star`.
     """
+    g, k, kind = _checked(sc, k, kind, points)
+    return _copy(g.get(("laplacian_parts", k, kind), lambda: _assemble(g, k, kind)))
+
+
+def _checked(sc, k, kind, points) -> tuple[_Metric, int, str]:
+    """The checks of :func:`laplacian_parts`, in its order; the metric data of ``sc``."""
     kind = _check_kind(kind, _STAR_KINDS, "Hodge star")
-    _geometry(sc)
+    g = _Metric(sc, points)
+    g.check()
     k = _check_degree(sc, k)
     if kind == "galerkin" and k > 0:
         raise ValueError(
@@ -100,22 +108,53 @@ def laplacian_parts(sc: SimplicialComplex, k: int,
             "is dense; only k = 0 is assembled. For k > 0 use a diagonal star "
             "('barycentric' or 'circumcentric') or solve the mixed system with the factored "
             "mass matrix (dec.solvers.spd_factor(star(sc, k - 1, 'galerkin')))")
-    n = sc.dim
+    return g, k, kind
+
+
+def _assemble(g: _Metric, k: int, kind: str) -> tuple[sp.csr_matrix, sp.csr_matrix | None]:
+    r"""Assemble up and down, exactly symmetric without averaging.
+
+    With a diagonal star :math:`s` and the integer boundary matrices:
+
+    * up :math:`= \partial_{k+1} S_{k+1} \partial_{k+1}^T`: entry :math:`(i, j)` is
+      :math:`\sum_t (\pm s_t)`, a sum of exact products over the common cofaces ``t`` in
+      increasing order, the same for :math:`(j, i)`;
+    * down :math:`= S_k (\partial_k^T S_{k-1}^{-1} \partial_k) S_k`: the middle product is
+      symmetric for the same reason, and row and column scaling multiply entry
+      :math:`(i, j)` by :math:`s_i s_j`, a product that does not depend on the order.
+
+    The Galerkin star (``k = 0`` only) is not diagonal: ``up`` is ``(A + A^T)/2``.
+    """
+    sc, n = g.sc, g.n
     nk = sc.n_simplices(k)
     if k < n:
-        dk = sc.d(k)
-        up = _symmetric(dk.T @ star(sc, k + 1, kind) @ dk)
+        if kind == "galerkin":
+            dk = sc.d(k)
+            up = _symmetric(dk.T @ g.whitney(k + 1) @ dk)
+        else:
+            B = sc.boundary(k + 1)                     # (n_k, n_{k+1}) = d_k^T
+            W = B.copy()
+            W.data *= g.star_values(k + 1, kind)[W.indices]
+            up = (W @ B.T.tocsr()).tocsr()
+            up.sort_indices()
     else:
         up = sp.csr_matrix((nk, nk), dtype=np.float64)
     if k == 0:
         return up, None
-    dkm = sc.d(k - 1)                                      # (n_k, n_{k-1})
-    sk = star(sc, k, kind)
-    down = _symmetric(sk @ dkm @ star_inverse(sc, k - 1, kind) @ dkm.T @ sk)
+    s = g.star_values(k, kind)
+    B = sc.boundary(k)                                 # (n_{k-1}, n_k) = d_{k-1}^T
+    W = B.copy()
+    W.data *= np.repeat(g.star_inverse_values(k - 1, kind), np.diff(W.indptr))
+    down = (B.T.tocsr() @ W).tocsr()
+    down.sort_indices()
+    scale = np.repeat(s, np.diff(down.indptr))         # s_i of every entry (i, j)
+    scale *= s[down.indices]
+    down.data *= scale
     return up, down
 
 
-def laplacian(sc: SimplicialComplex, k: int, kind: StarKind = "barycentric") -> sp.csr_matrix:
+def laplacian(sc: SimplicialComplex, k: int, kind: StarKind = "barycentric", *,
+              points=None) -> sp.csr_matrix:
     r"""Hodge Laplacian of degree k in weak (stiffness) form.
 
     .. math::
@@ -139,6 +178,8 @@ def laplacian(sc: SimplicialComplex, k: int, kind: StarKind = "barycentric") -> 
         Degree, ``0 <= k <= sc.dim``.
     kind : {"barycentric", "circumcentric", "galerkin"}
         Hodge star (:func:`dec.metric.star`); ``"galerkin"`` only for ``k = 0``.
+    points : (N, d) float array, optional
+        Coordinates to use instead of ``sc.points`` (see :func:`dec.metric.star`).
 
     Returns
     -------
@@ -149,9 +190,16 @@ def laplacian(sc: SimplicialComplex, k: int, kind: StarKind = "barycentric") -> 
     ValueError
         As :func:`laplacian_parts`.
     """
-    up, down = laplacian_parts(sc, k, kind)
+    g, k, kind = _checked(sc, k, kind, points)
+    return g.get(("laplacian", k, kind), lambda: _sum(g, k, kind)).copy()
+
+
+def _sum(g: _Metric, k: int, kind: str) -> sp.csr_matrix:
+    # the parts from the cache if laplacian_parts made them, else made and dropped (not kept
+    # twice: up + down is the matrix kept)
+    up, down = g.memo.get(("laplacian_parts", k, kind)) or _assemble(g, k, kind)
     if down is None:
-        return up
+        return up.copy()
     L = (up + down).tocsr()
     L.sort_indices()
     return L

@@ -21,24 +21,33 @@ Conventions
   diagonal (dual volume over primal volume); ``"galerkin"`` is the mass matrix of Whitney
   forms (sparse, symmetric positive definite, not diagonal).
 
-Nothing is cached on the complex; every call recomputes from the coordinates.
+Caching: a :class:`~dec.complex.SimplicialComplex` keeps what these functions compute (the
+coordinate checks, volumes, dual volumes, stars, and the Laplacians of :mod:`dec.laplacian`),
+keyed by the operator, the degree, the kind and the *value* of the coordinates (a SHA-256
+digest of their bytes, so a new array with other values gives new results and an equal
+array the cached ones); :data:`CACHED_POSITIONS` coordinate sets are kept per complex
+(``sc.clear_cache()`` drops them). Every call returns a fresh copy, never the cached object:
+changing a returned matrix or array in place cannot change a later result.
 """
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import math
+from collections import OrderedDict
 from typing import TYPE_CHECKING, Literal, get_args
 
 import numpy as np
 import scipy.sparse as sp
 
-from dec._validate import as_complex
+from dec._validate import as_complex, as_points
 
 if TYPE_CHECKING:
     from dec.complex import SimplicialComplex
 
 __all__ = [
+    "CACHED_POSITIONS",
     "DEGENERACY_RTOL",
     "ZERO_RTOL",
     "StarKind",
@@ -95,36 +104,149 @@ def _check_degree(sc: SimplicialComplex, k) -> int:
     return int(k)
 
 
-def _geometry(sc: SimplicialComplex) -> np.ndarray:
-    """Check that ``sc`` is a pure, non-degenerate complex embedded in R^d; return points."""
-    pts = as_complex(sc, "sc", need_points=True).points
-    n = sc.dim
-    if n > pts.shape[1]:
-        raise ValueError(f"the complex has dimension {n} but the points live in R^{pts.shape[1]}; "
-                         f"an embedded {n}-simplex needs at least {n} coordinates per vertex")
-    if not sc.is_pure:
-        for j in range(n):
-            free = np.nonzero(sc.coface_count(j) == 0)[0]
-            if free.size:
+# ----------------------------------------------------------------------------- cache
+#: Coordinate sets whose operators a complex keeps (least recently used dropped first).
+CACHED_POSITIONS = 2
+
+
+def _digest(pts: np.ndarray) -> tuple:
+    """Key of a coordinate array by value: shape and SHA-256 of its float64 bytes."""
+    data = np.ascontiguousarray(pts, dtype=np.float64)
+    return (data.shape, hashlib.sha256(memoryview(data).cast("B")).digest())
+
+
+class _Metric:
+    """The metric data of one complex under one set of coordinates, computed on demand.
+
+    Every value (checked coordinates, top-simplex coordinates, volumes, dual volumes, stars,
+    Laplacians) is stored in ``self.memo``, which is a bucket of the complex's cache
+    (``sc._metric_cache``, keyed by the digest of the coordinates' values) when the complex
+    has one, else a dict that lives for one call. Values in the memo are never handed out:
+    the public functions return copies.
+    """
+
+    def __init__(self, sc: SimplicialComplex, points=None) -> None:
+        as_complex(sc, "sc", need_points=points is None)
+        self.sc = sc
+        if points is None:
+            pts = sc.points
+        else:
+            pts = as_points(points, "points")
+            bound = int(sc.simplices(0)[-1, 0]) + 1
+            if pts.shape[0] < bound:
                 raise ValueError(
-                    f"the complex is not pure: {j}-simplex {sc.simplices(j)[free[0]].tolist()} "
-                    f"is in no {n}-simplex; metric operators need every simplex to be a face of "
-                    f"a top simplex (build the complex from top simplices of one dimension)")
-    if n == 0:
+                    f"points has {pts.shape[0]} rows but the largest vertex label is "
+                    f"{bound - 1}; give one coordinate row per vertex label (points[v] for "
+                    "label v)")
+        self.pts = pts
+        cache = getattr(sc, "_metric_cache", None)
+        if isinstance(cache, OrderedDict):
+            key = _digest(pts)
+            if key not in cache:
+                cache[key] = {}
+            cache.move_to_end(key)
+            while len(cache) > CACHED_POSITIONS:
+                cache.popitem(last=False)
+            self.memo = cache[key]
+        else:
+            self.memo = {}
+        self.n = sc.dim
+        self._faces = None
+        #: centres of the faces of the top simplices, shared by the degrees of one call
+        self.centres: dict[str, dict] = {}
+
+    def get(self, key, make):
+        if key not in self.memo:
+            self.memo[key] = make()
+        return self.memo[key]
+
+    # -- geometry, checked once per coordinates
+    def check(self) -> np.ndarray:
+        """Check that the complex is pure, non-degenerate and embedded; return points."""
+        if "checked" in self.memo:
+            return self.pts
+        sc, pts, n = self.sc, self.pts, self.n
+        if n > pts.shape[1]:
+            raise ValueError(f"the complex has dimension {n} but the points live in "
+                             f"R^{pts.shape[1]}; an embedded {n}-simplex needs at least {n} "
+                             "coordinates per vertex")
+        if not sc.is_pure:
+            for j in range(n):
+                free = np.nonzero(sc.coface_count(j) == 0)[0]
+                if free.size:
+                    raise ValueError(
+                        f"the complex is not pure: {j}-simplex "
+                        f"{sc.simplices(j)[free[0]].tolist()} is in no {n}-simplex; metric "
+                        "operators need every simplex to be a face of a top simplex (build "
+                        "the complex from top simplices of one dimension)")
+        if n > 0:
+            vol = self.vol(n)
+            ell = self.ell()
+            bad = np.nonzero(~(vol > DEGENERACY_RTOL * ell ** n))[0]
+            if bad.size:
+                i = int(bad[0])
+                top = sc.simplices(n)
+                raise ValueError(
+                    f"top simplex row {i} with vertices {top[i].tolist()} is degenerate: its "
+                    f"{n}-volume {vol[i]:.3g} is <= {DEGENERACY_RTOL:g} * (mean edge length "
+                    f"{ell[i]:.3g})^{n} ({bad.size} degenerate simplex(es)); remove or repair "
+                    f"flat simplices before building metric operators")
+        self.memo["checked"] = True
         return pts
-    top = sc.simplices(n)
-    P = pts[top]
-    vol = _simplex_volumes(P)
-    ell = _mean_edge_length(P)
-    bad = np.nonzero(~(vol > DEGENERACY_RTOL * ell ** n))[0]
-    if bad.size:
-        i = int(bad[0])
-        raise ValueError(
-            f"top simplex row {i} with vertices {top[i].tolist()} is degenerate: its "
-            f"{n}-volume {vol[i]:.3g} is <= {DEGENERACY_RTOL:g} * (mean edge length "
-            f"{ell[i]:.3g})^{n} ({bad.size} degenerate simplex(es)); remove or repair "
-            f"flat simplices before building metric operators")
-    return pts
+
+    def top_points(self) -> np.ndarray:
+        """(m, n+1, d) coordinates of the top simplices (sorted vertex order)."""
+        return self.get("P", lambda: self.pts[self.sc.simplices(self.n)])
+
+    def vol(self, k: int) -> np.ndarray:
+        if k == self.n:
+            return self.get(("vol", k), lambda: _simplex_volumes(self.top_points()))
+        return self.get(("vol", k), lambda: _simplex_volumes(self.pts[self.sc.simplices(k)]))
+
+    def ell(self) -> np.ndarray:
+        return self.get("ell", lambda: _mean_edge_length(self.top_points()))
+
+    def faces(self) -> _TopFaces:
+        if self._faces is None:
+            self._faces = _TopFaces(self.sc)
+        return self._faces
+
+    def dual(self, k: int, kind: str) -> np.ndarray:
+        return self.get(("dual", k, kind), lambda: _dual(self, k, kind))
+
+    def ref(self, k: int) -> np.ndarray:
+        return self.get(("ref", k), lambda: _dual_reference(self, k))
+
+    def star_values(self, k: int, kind: str) -> np.ndarray:
+        return self.get(("star", k, kind), lambda: self.dual(k, kind) / self.vol(k))
+
+    def star_inverse_values(self, k: int, kind: str) -> np.ndarray:
+        def make():
+            dual, ref = self.dual(k, kind), self.ref(k)
+            zero = np.nonzero(np.abs(dual) <= ZERO_RTOL * ref)[0]
+            if zero.size:
+                i = int(zero[0])
+                raise ValueError(
+                    f"the {kind} Hodge star of degree {k} is not invertible: {k}-simplex {i} "
+                    f"{self.sc.simplices(k)[i].tolist()} has a dual cell of volume "
+                    f"{dual[i]:.3g}, zero to rounding (<= {ZERO_RTOL:g} * local size "
+                    f"{ref[i]:.3g}); {zero.size} such simplex(es). The mesh is not "
+                    "well-centred there (e.g. the hypotenuse of a right triangle); use "
+                    "kind='barycentric' or improve the mesh (e.g. Delaunay flips)")
+            return self.vol(k) / dual
+        return self.get(("star_inverse", k, kind), make)
+
+    def whitney(self, k: int) -> sp.csr_matrix:
+        return self.get(("whitney", k), lambda: _whitney_mass(self, k))
+
+
+def _copy(value):
+    """A copy sharing no memory with a cached value (arrays, sparse matrices, tuples)."""
+    if value is None:
+        return None
+    if isinstance(value, tuple):
+        return tuple(_copy(v) for v in value)
+    return value.copy()
 
 
 # ----------------------------------------------------------------------------- kernels
@@ -134,15 +256,33 @@ def _simplex_volumes(P: np.ndarray) -> np.ndarray:
     k = kp1 - 1
     if k == 0:
         return np.ones(m)
-    E = P[:, 1:, :] - P[:, :1, :]                         # (m, k, d) edge vectors
     if k == 1:
-        return np.linalg.norm(E[:, 0, :], axis=1)
+        return _norm(P[:, 1, :] - P[:, 0, :])
+    if k == 2 and d == 3:
+        return _norm(_cross(P[:, 1, :] - P[:, 0, :], P[:, 2, :] - P[:, 0, :])) / 2.0
+    E = P[:, 1:, :] - P[:, :1, :]                         # (m, k, d) edge vectors
     if k == d:
         return np.abs(np.linalg.det(E)) / math.factorial(k)
-    if k == 2 and d == 3:
-        return np.linalg.norm(np.cross(E[:, 0, :], E[:, 1, :]), axis=1) / 2.0
     # sqrt(det E E^T) is the product of the singular values of E (no squared condition number)
     return np.prod(np.linalg.svd(E, compute_uv=False), axis=1) / math.factorial(k)
+
+
+def _norm(x: np.ndarray) -> np.ndarray:
+    """Euclidean norms of the rows of ``x`` (m, d): ``sqrt(x_0^2 + x_1^2 + ...)``, summed
+    left to right (the order of ``np.linalg.norm(x, axis=1)``)."""
+    s = x[:, 0] * x[:, 0]
+    for i in range(1, x.shape[1]):
+        s += x[:, i] * x[:, i]
+    return np.sqrt(s)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of (m, 3) arrays (the products of ``np.cross``)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
 
 
 def _mean_edge_length(P: np.ndarray) -> np.ndarray:
@@ -151,15 +291,20 @@ def _mean_edge_length(P: np.ndarray) -> np.ndarray:
     if kp1 == 1:
         return np.ones(P.shape[0])
     pairs = list(itertools.combinations(range(kp1), 2))
-    a = [i for i, _ in pairs]
-    b = [j for _, j in pairs]
-    return np.linalg.norm(P[:, a, :] - P[:, b, :], axis=2).mean(axis=1)
+    total = None
+    for a, b in pairs:
+        length = _norm(P[:, a, :] - P[:, b, :])
+        total = length if total is None else total + length
+    return total / len(pairs)
 
 
 def _circumcentres(P: np.ndarray) -> np.ndarray:
     """Circumcentres (m, d) of simplices ``P`` (m, k+1, d), within their affine hulls."""
     if P.shape[1] == 1:
         return P[:, 0, :].copy()
+    if P.shape[1] == 2:
+        # the solve below gives a = (|e|^2/2)/|e|^2 = 0.5 exactly: c = p0 + e/2, same bits
+        return P[:, 0, :] + 0.5 * (P[:, 1, :] - P[:, 0, :])
     E = P[:, 1:, :] - P[:, :1, :]                         # (m, k, d)
     G = E @ np.swapaxes(E, 1, 2)                          # (m, k, k) Gram matrix
     rhs = 0.5 * np.einsum("mii->mi", G)[..., None]        # |e_i|^2 / 2
@@ -168,34 +313,64 @@ def _circumcentres(P: np.ndarray) -> np.ndarray:
 
 
 class _TopFaces:
-    """Global row index of every face (vertex subset) of the top simplices, computed lazily."""
+    """Global row index of every face (vertex subset) of the top simplices, computed lazily
+    (from the complex's face tables when it has them, else by lookup)."""
 
     def __init__(self, sc: SimplicialComplex) -> None:
         self.sc = sc
         self.top = sc.simplices(sc.dim)
         self._idx: dict[tuple[int, ...], np.ndarray] = {}
+        self._tables = getattr(sc, "_top_faces", None)
 
     def __call__(self, S: tuple[int, ...]) -> np.ndarray:
         if S not in self._idx:
-            self._idx[S] = self.sc.index(len(S) - 1, self.top[:, list(S)])
+            k = len(S) - 1
+            if self._tables is not None:
+                col = list(itertools.combinations(range(self.sc.dim + 1), k + 1)).index(S)
+                self._idx[S] = self._tables(k)[:, col]
+            else:
+                self._idx[S] = self.sc.index(k, self.top[:, list(S)])
         return self._idx[S]
 
 
-def _dual(sc: SimplicialComplex, pts: np.ndarray, k: int,
-          kind: str) -> tuple[np.ndarray, np.ndarray]:
-    """Dual volumes of the k-simplices and the reference size r(sigma) of ZERO_RTOL."""
-    n = sc.dim
+def _flags(n: int, k: int):
+    """Flags of one top simplex from a k-face: ``(S0, chain, perm)``, chain ``S0 = s_k, ...,
+    s_n`` of sorted local vertex tuples and perm the vertices added one by one."""
+    for S0 in itertools.combinations(range(n + 1), k + 1):
+        rest = [v for v in range(n + 1) if v not in S0]
+        for perm in itertools.permutations(rest):
+            chain = [S0]
+            for v in perm:
+                chain.append(tuple(sorted((*chain[-1], v))))
+            yield S0, chain, perm
+
+
+def _dual(g: _Metric, k: int, kind: str) -> np.ndarray:
+    """Dual volumes of the k-simplices (see :func:`dual_volumes`)."""
+    sc, n = g.sc, g.n
     nk = sc.n_simplices(k)
     if k == n:
-        return np.ones(nk), np.ones(nk)
-    faces = _TopFaces(sc)
-    top = faces.top
-    m = len(top)
-    centre = _circumcentres if kind == "circumcentric" else (lambda P: P.mean(axis=1))
-    cent = {j: centre(pts[sc.simplices(j)]) for j in range(k, n + 1)}
+        return np.ones(nk)
+    faces = g.faces()
+    P = g.top_points()
+    m = len(P)
+    cent = g.centres.setdefault(kind, {})
 
     def c(S: tuple[int, ...]) -> np.ndarray:
-        return cent[len(S) - 1][faces(S)]
+        # the centre of face S of every top simplex, from its own vertices in sorted order:
+        # the operations of the centre of the face's own row (mean: sum left to right over
+        # the vertices, then divide), without gathering the vertices
+        if S not in cent:
+            if len(S) == 1:
+                cent[S] = P[:, S[0], :]
+            elif kind == "circumcentric":
+                cent[S] = _circumcentres(P[:, list(S), :])
+            else:
+                total = P[:, S[0], :] + P[:, S[1], :]
+                for v in S[2:]:
+                    total += P[:, v, :]
+                cent[S] = total / len(S)
+        return cent[S]
 
     heights: dict[tuple[tuple[int, ...], int], np.ndarray] = {}
 
@@ -204,45 +379,67 @@ def _dual(sc: SimplicialComplex, pts: np.ndarray, k: int,
         if (S, v) not in heights:
             c0 = c(S)
             diff = c(tuple(sorted((*S, v)))) - c0
-            side = np.einsum("md,md->m", diff, pts[top[:, v]] - c0)
-            heights[(S, v)] = np.sign(side) * np.linalg.norm(diff, axis=1)
+            side = np.einsum("md,md->m", diff, P[:, v, :] - c0)
+            heights[(S, v)] = np.sign(side) * _norm(diff)
         return heights[(S, v)]
 
     fact = math.factorial(n - k)
-    scale = _mean_edge_length(pts[top]) ** (n - k) / fact
     dual = np.zeros(nk)
+    if k == 0 and kind == "barycentric":
+        # the n! flag simplices of a vertex in tau are n-simplices of the barycentric
+        # subdivision, each of volume |tau| / (n+1)! exactly: |tau| / (n+1) per vertex
+        share = g.vol(n) / (n + 1)
+        for v in range(n + 1):
+            dual += np.bincount(faces((v,)), weights=share, minlength=nk)
+        return dual
+    for S0, chain, perm in _flags(n, k):
+        if kind == "circumcentric":
+            contrib = np.ones(m)
+            for S, v in zip(chain[:-1], perm, strict=True):
+                contrib = contrib * height(S, v)
+            contrib /= fact
+        else:
+            contrib = _volume_of([c(S) for S in chain])
+        dual += np.bincount(faces(S0), weights=contrib, minlength=nk)
+    return dual
+
+
+def _volume_of(corners: list[np.ndarray]) -> np.ndarray:
+    """:func:`_simplex_volumes` of the simplices with vertex coordinates ``corners[i]`` (each
+    (m, d)), the same operations without stacking them for a segment or a triangle in 3D."""
+    if len(corners) == 2:
+        return _norm(corners[1] - corners[0])
+    if len(corners) == 3 and corners[0].shape[1] == 3:
+        return _norm(_cross(corners[1] - corners[0], corners[2] - corners[0])) / 2.0
+    return _simplex_volumes(np.stack(corners, axis=1))
+
+
+def _dual_reference(g: _Metric, k: int) -> np.ndarray:
+    """The reference size r(sigma) of :data:`ZERO_RTOL` for the k-simplices."""
+    sc, n = g.sc, g.n
+    nk = sc.n_simplices(k)
+    if k == n:
+        return np.ones(nk)
+    faces = g.faces()
+    scale = g.ell() ** (n - k) / math.factorial(n - k)
     ref = np.zeros(nk)
-    for S0 in itertools.combinations(range(n + 1), k + 1):
-        idx0 = faces(S0)
-        rest = [v for v in range(n + 1) if v not in S0]
-        for perm in itertools.permutations(rest):
-            chain = [S0]
-            for v in perm:
-                chain.append(tuple(sorted((*chain[-1], v))))
-            if kind == "circumcentric":
-                contrib = np.ones(m)
-                for S, v in zip(chain[:-1], perm, strict=True):
-                    contrib = contrib * height(S, v)
-                contrib /= fact
-            else:
-                contrib = _simplex_volumes(np.stack([c(S) for S in chain], axis=1))
-            dual += np.bincount(idx0, weights=contrib, minlength=nk)
-            ref += np.bincount(idx0, weights=scale, minlength=nk)
-    return dual, ref
+    for S0, _, _ in _flags(n, k):
+        ref += np.bincount(faces(S0), weights=scale, minlength=nk)
+    return ref
 
 
-def _whitney_mass(sc: SimplicialComplex, pts: np.ndarray, k: int) -> sp.csr_matrix:
+def _whitney_mass(g: _Metric, k: int) -> sp.csr_matrix:
     """Mass matrix of the Whitney k-forms (see :func:`star`, kind ``"galerkin"``)."""
-    n = sc.dim
-    faces = _TopFaces(sc)
-    P = pts[faces.top]                                    # (m, n+1, d)
+    sc, n = g.sc, g.n
+    faces = g.faces()
+    P = g.top_points()                                    # (m, n+1, d)
     m = len(P)
     E = P[:, 1:, :] - P[:, :1, :]                         # (m, n, d)
     G = E @ np.swapaxes(E, 1, 2)
     grad = np.linalg.solve(G, E)                          # rows: grad lambda_1..lambda_n
     grad = np.concatenate([-grad.sum(axis=1, keepdims=True), grad], axis=1)
     Q = grad @ np.swapaxes(grad, 1, 2)                    # (m, n+1, n+1) grad.grad
-    vol = _simplex_volumes(P)
+    vol = g.vol(n)
     lam = vol / ((n + 1) * (n + 2))                       # int lambda_a lambda_b, a != b
 
     minors: dict[tuple[tuple[int, ...], tuple[int, ...]], np.ndarray] = {}
@@ -252,11 +449,15 @@ def _whitney_mass(sc: SimplicialComplex, pts: np.ndarray, k: int) -> sp.csr_matr
         if not I:
             return np.ones(m)
         if (I, J) not in minors:
-            minors[(I, J)] = np.linalg.det(Q[:, np.array(I)[:, None], np.array(J)[None, :]])
+            if len(I) == 1:
+                minors[(I, J)] = Q[:, I[0], J[0]]
+            else:
+                minors[(I, J)] = np.linalg.det(Q[:, np.array(I)[:, None], np.array(J)[None, :]])
         return minors[(I, J)]
 
     local = list(itertools.combinations(range(n + 1), k + 1))
     w = math.factorial(k) ** 2
+    nk = sc.n_simplices(k)
     rows, cols, vals = [], [], []
     for a, A in enumerate(local):
         for B in local[a:]:
@@ -269,30 +470,30 @@ def _whitney_mass(sc: SimplicialComplex, pts: np.ndarray, k: int) -> sp.csr_matr
                     entry += (-1.0) ** (i + j) * lab * minor(Ai, Bj)
             entry *= w
             ia, ib = faces(A), faces(B)
-            rows.append(ia)
-            cols.append(ib)
+            # each pair of k-simplices once, as (lower, higher) index: the sum over the top
+            # simplices then runs in one order for both triangles, so the mirrored matrix is
+            # exactly symmetric
+            rows.append(np.minimum(ia, ib))
+            cols.append(np.maximum(ia, ib))
             vals.append(entry)
-            if B != A:
-                rows.append(ib)
-                cols.append(ia)
-                vals.append(entry)
-    nk = sc.n_simplices(k)
-    M = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
-                      shape=(nk, nk)).tocsr()
-    # the sums over top simplices run in different orders for (s, r) and (r, s)
-    M = ((M + M.T) * 0.5).tocsr()
+    r, c, v = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+    U = sp.csr_matrix((v, (r, c)), shape=(nk, nk))        # upper triangle with the diagonal
+    L = sp.csr_matrix((U.data, U.indices, U.indptr), shape=(nk, nk)).T   # its mirror (CSC)
+    D = U.diagonal()
+    M = (U + L).tocsr()
+    M.setdiag(D)
     M.sort_indices()
     return M
 
 
 def _diag(values: np.ndarray) -> sp.csr_matrix:
     n = len(values)
-    i = np.arange(n)
-    return sp.csr_matrix((values, (i, i)), shape=(n, n))
+    return sp.csr_matrix((np.array(values, dtype=np.float64), np.arange(n), np.arange(n + 1)),
+                         shape=(n, n))
 
 
 # ----------------------------------------------------------------------------- public API
-def volumes(sc: SimplicialComplex, k: int) -> np.ndarray:
+def volumes(sc: SimplicialComplex, k: int, *, points=None) -> np.ndarray:
     r"""Unsigned volumes of the k-simplices.
 
     .. math::
@@ -311,6 +512,8 @@ def volumes(sc: SimplicialComplex, k: int) -> np.ndarray:
         Pure, with ``points`` of shape ``(N, d)``, ``sc.dim <= d``.
     k : int
         Degree, ``0 <= k <= sc.dim``.
+    points : (N, d) float array, optional
+        Coordinates to use instead of ``sc.points`` (indexed by vertex label, as there).
 
     Returns
     -------
@@ -322,12 +525,13 @@ def volumes(sc: SimplicialComplex, k: int) -> np.ndarray:
         No coordinates, a non-pure complex, ``sc.dim > d``, a degenerate top simplex (see
         :data:`DEGENERACY_RTOL`), or ``k`` out of range.
     """
-    pts = _geometry(sc)
+    g = _Metric(sc, points)
+    g.check()
     k = _check_degree(sc, k)
-    return _simplex_volumes(pts[sc.simplices(k)])
+    return g.vol(k).copy()
 
 
-def circumcenters(sc: SimplicialComplex, k: int) -> np.ndarray:
+def circumcenters(sc: SimplicialComplex, k: int, *, points=None) -> np.ndarray:
     r"""Circumcentres of the k-simplices (centre of the circumsphere within the affine hull).
 
     .. math::
@@ -343,6 +547,8 @@ def circumcenters(sc: SimplicialComplex, k: int) -> np.ndarray:
         Pure, with ``points`` of shape ``(N, d)``, ``sc.dim <= d``.
     k : int
         Degree, ``0 <= k <= sc.dim``.
+    points : (N, d) float array, optional
+        Coordinates to use instead of ``sc.points`` (indexed by vertex label, as there).
 
     Returns
     -------
@@ -353,12 +559,12 @@ def circumcenters(sc: SimplicialComplex, k: int) -> np.ndarray:
     ValueError
         As :func:`volumes`.
     """
-    pts = _geometry(sc)
+    pts = _Metric(sc, points).check()
     k = _check_degree(sc, k)
     return _circumcentres(pts[sc.simplices(k)])
 
 
-def barycenters(sc: SimplicialComplex, k: int) -> np.ndarray:
+def barycenters(sc: SimplicialComplex, k: int, *, points=None) -> np.ndarray:
     r"""Barycentres of the k-simplices, :math:`b = \frac{1}{k+1}\sum_{i=0}^k p_i`.
 
     Parameters
@@ -367,6 +573,8 @@ def barycenters(sc: SimplicialComplex, k: int) -> np.ndarray:
         Pure, with ``points`` of shape ``(N, d)``, ``sc.dim <= d``.
     k : int
         Degree, ``0 <= k <= sc.dim``.
+    points : (N, d) float array, optional
+        Coordinates to use instead of ``sc.points`` (indexed by vertex label, as there).
 
     Returns
     -------
@@ -377,12 +585,13 @@ def barycenters(sc: SimplicialComplex, k: int) -> np.ndarray:
     ValueError
         As :func:`volumes`.
     """
-    pts = _geometry(sc)
+    pts = _Metric(sc, points).check()
     k = _check_degree(sc, k)
     return pts[sc.simplices(k)].mean(axis=1)
 
 
-def dual_volumes(sc: SimplicialComplex, k: int, kind: DualKind = "barycentric") -> np.ndarray:
+def dual_volumes(sc: SimplicialComplex, k: int, kind: DualKind = "barycentric", *,
+                 points=None) -> np.ndarray:
     r"""Volumes of the ``(n-k)``-dimensional dual cells of the k-simplices.
 
     .. math::
@@ -423,6 +632,8 @@ def dual_volumes(sc: SimplicialComplex, k: int, kind: DualKind = "barycentric") 
         Pure, with ``points`` of shape ``(N, d)``, ``sc.dim <= d``.
     k : int
         Degree, ``0 <= k <= sc.dim``.
+    points : (N, d) float array, optional
+        Coordinates to use instead of ``sc.points`` (indexed by vertex label, as there).
     kind : {"barycentric", "circumcentric"}
         Centres of the dual cells.
 
@@ -436,12 +647,14 @@ def dual_volumes(sc: SimplicialComplex, k: int, kind: DualKind = "barycentric") 
         An unknown ``kind`` (the message lists the valid ones), or as :func:`volumes`.
     """
     kind = _check_kind(kind, _DIAGONAL_KINDS, "dual cell")
-    pts = _geometry(sc)
+    g = _Metric(sc, points)
+    g.check()
     k = _check_degree(sc, k)
-    return _dual(sc, pts, k, kind)[0]
+    return g.dual(k, kind).copy()
 
 
-def star(sc: SimplicialComplex, k: int, kind: StarKind = "barycentric") -> sp.csr_matrix:
+def star(sc: SimplicialComplex, k: int, kind: StarKind = "barycentric", *,
+         points=None) -> sp.csr_matrix:
     r"""Hodge star :math:`\star_k` of degree k (inner product of k-cochains).
 
     * ``"barycentric"`` and ``"circumcentric"``: the diagonal matrix
@@ -483,6 +696,8 @@ def star(sc: SimplicialComplex, k: int, kind: StarKind = "barycentric") -> sp.cs
         Pure, with ``points`` of shape ``(N, d)``, ``sc.dim <= d``.
     k : int
         Degree, ``0 <= k <= sc.dim``.
+    points : (N, d) float array, optional
+        Coordinates to use instead of ``sc.points`` (indexed by vertex label, as there).
     kind : {"barycentric", "circumcentric", "galerkin"}
 
     Returns
@@ -496,16 +711,16 @@ def star(sc: SimplicialComplex, k: int, kind: StarKind = "barycentric") -> sp.cs
         An unknown ``kind`` (the message lists the valid ones), or as :func:`volumes`.
     """
     kind = _check_kind(kind, _STAR_KINDS, "Hodge star")
-    pts = _geometry(sc)
+    g = _Metric(sc, points)
+    g.check()
     k = _check_degree(sc, k)
     if kind == "galerkin":
-        return _whitney_mass(sc, pts, k)
-    dual, _ = _dual(sc, pts, k, kind)
-    return _diag(dual / _simplex_volumes(pts[sc.simplices(k)]))
+        return g.whitney(k).copy()
+    return _diag(g.star_values(k, kind))
 
 
-def star_inverse(sc: SimplicialComplex, k: int,
-                 kind: StarKind = "barycentric") -> sp.csr_matrix:
+def star_inverse(sc: SimplicialComplex, k: int, kind: StarKind = "barycentric", *,
+                 points=None) -> sp.csr_matrix:
     r"""Inverse of a diagonal Hodge star, :math:`(\star_k^{-1})_{\sigma\sigma} =
     |\sigma| / |\star\sigma|`.
 
@@ -515,6 +730,8 @@ def star_inverse(sc: SimplicialComplex, k: int,
         Pure, with ``points`` of shape ``(N, d)``, ``sc.dim <= d``.
     k : int
         Degree, ``0 <= k <= sc.dim``.
+    points : (N, d) float array, optional
+        Coordinates to use instead of ``sc.points`` (indexed by vertex label, as there).
     kind : {"barycentric", "circumcentric"}
         ``"galerkin"`` is refused (see Raises).
 
@@ -538,23 +755,14 @@ def star_inverse(sc: SimplicialComplex, k: int,
             "'circumcentric'): the inverse of the Whitney (galerkin) mass matrix is dense. "
             "Factor the mass matrix once and solve with it instead, e.g. "
             "dec.solvers.spd_factor(star(sc, k, 'galerkin')).solve(b)")
-    pts = _geometry(sc)
+    g = _Metric(sc, points)
+    g.check()
     k = _check_degree(sc, k)
-    dual, ref = _dual(sc, pts, k, kind)
-    zero = np.nonzero(np.abs(dual) <= ZERO_RTOL * ref)[0]
-    if zero.size:
-        i = int(zero[0])
-        raise ValueError(
-            f"the {kind} Hodge star of degree {k} is not invertible: {k}-simplex {i} "
-            f"{sc.simplices(k)[i].tolist()} has a dual cell of volume {dual[i]:.3g}, zero to "
-            f"rounding (<= {ZERO_RTOL:g} * local size {ref[i]:.3g}); {zero.size} such "
-            f"simplex(es). The mesh is not well-centred there (e.g. the hypotenuse of a right "
-            f"triangle); use kind='barycentric' or improve the mesh (e.g. Delaunay flips)")
-    return _diag(_simplex_volumes(pts[sc.simplices(k)]) / dual)
+    return _diag(g.star_inverse_values(k, kind))
 
 
-def non_positive_star_entries(sc: SimplicialComplex,
-                              kind: StarKind = "circumcentric") -> dict[int, int]:
+def non_positive_star_entries(sc: SimplicialComplex, kind: StarKind = "circumcentric", *,
+                              points=None) -> dict[int, int]:
     r"""Number of diagonal star entries that are not safely positive, per degree.
 
     Counts the k-simplices with :math:`|\star\sigma| \le` :data:`ZERO_RTOL`
@@ -568,6 +776,8 @@ def non_positive_star_entries(sc: SimplicialComplex,
     sc : SimplicialComplex
         Pure, with ``points`` of shape ``(N, d)``, ``sc.dim <= d``.
     kind : {"barycentric", "circumcentric"}
+    points : (N, d) float array, optional
+        Coordinates to use instead of ``sc.points`` (indexed by vertex label, as there).
 
     Returns
     -------
@@ -584,9 +794,7 @@ def non_positive_star_entries(sc: SimplicialComplex,
         raise ValueError("non_positive_star_entries counts diagonal entries of 'barycentric' or "
                          "'circumcentric' stars; the 'galerkin' (Whitney) mass matrix is not "
                          "diagonal and always positive definite")
-    pts = _geometry(sc)
-    out = {}
-    for k in range(sc.dim + 1):
-        dual, ref = _dual(sc, pts, k, kind)
-        out[k] = int(np.count_nonzero(dual <= ZERO_RTOL * ref))
-    return out
+    g = _Metric(sc, points)
+    g.check()
+    return {k: int(np.count_nonzero(g.dual(k, kind) <= ZERO_RTOL * g.ref(k)))
+            for k in range(sc.dim + 1)}
