@@ -200,6 +200,28 @@ class InnerProduct:
             out += np.einsum("ij,ij->j", a[lo:hi], self.diagonal[lo:hi, None] * b[lo:hi])
         return out
 
+    def column_grams(self, blocks: Sequence[np.ndarray]) -> np.ndarray:
+        """``G[a, b, j] = <blocks[a][:, j], blocks[b][:, j]>_M`` for ``p`` blocks ``(n, k)``
+        (an array ``(p, p, k)``): every inner product of the ``j``-th columns, read in one
+        pass over row chunks (instead of one pass over two blocks per pair)."""
+        p, k = len(blocks), blocks[0].shape[1]
+        if self.diagonal is None:
+            out = np.empty((p, p, k))
+            for a in range(p):
+                Mb = self.matrix @ blocks[a]
+                for b in range(a, p):
+                    out[a, b] = out[b, a] = np.einsum("ij,ij->j", blocks[b], Mb)
+            return out
+        out = np.zeros((p, p, k))
+        n = len(blocks[0])
+        for lo in range(0, n, ROW_CHUNK):
+            hi = min(lo + ROW_CHUNK, n)
+            w = self.diagonal[lo:hi]
+            for j in range(k):
+                S = np.stack([blk[lo:hi, j] for blk in blocks])        # (p, rows)
+                out[:, :, j] += (S * w) @ S.T
+        return out
+
     def norm(self, a: np.ndarray) -> float:
         """``sqrt(a^T M a)`` of a vector."""
         return float(np.sqrt(max(float(a @ self.apply(a)), 0.0)))
@@ -1012,11 +1034,13 @@ class HodgeDecomposer:
             # space) joins the part ``absorb``: the parts then sum to x, and the remainder's
             # size stays reported as kernel_remainder
             parts[absorb] = parts[absorb] + remainder
-        nx = np.sqrt(np.clip(ip.inner_columns(X, X), 0.0, None))
-        den = np.where(nx > 0, nx, 1.0)
         names = list(parts)
-        ortho = {f"{a}.{b}": np.abs(ip.inner_columns(parts[a], parts[b])) / den ** 2
-                 for i, a in enumerate(names) for b in names[i + 1:]}
+        # every M-inner product of x and the parts per field, in one pass over the blocks
+        gram = ip.column_grams([X] + [parts[a] for a in names])
+        nx = np.sqrt(np.clip(gram[0, 0], 0.0, None))
+        den = np.where(nx > 0, nx, 1.0)
+        ortho = {f"{a}.{b}": np.abs(gram[1 + i, 1 + i + 1 + jb]) / den ** 2
+                 for i, a in enumerate(names) for jb, b in enumerate(names[i + 1:])}
         off_norm = complement_res = None
         if comp is not None:
             # what of the complement part is off its range: its harmonic content |H^T M y|

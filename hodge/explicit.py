@@ -393,7 +393,7 @@ class Decomposer(HodgeDecomposer):
                                           edge=False))
             out.make_edge = lambda: self._edge_operators(out["C"])
             if self.div_free == "solve":
-                out["JG_E"]  # noqa: B018
+                out["JG_E"]
             return out
 
     def _edge_operators(self, C) -> dict:
@@ -691,17 +691,21 @@ class Decomposer(HodgeDecomposer):
 
     # ---------------------------------------------------------------- decomposition
     def _prepare_field(self, v) -> tuple[np.ndarray, dict]:
-        arr = as_field(v, "field", len(self.F), 3, what="face")
+        arr = as_field(v, "field", len(self.F), 3, what="face")       # a fresh copy
         n = self._face_normals
         normal = np.einsum("ij,ij->i", arr, n)
-        top = float(np.abs(arr).max()) if arr.size else 0.0
-        # norms of the field in units of its largest entry (no overflow for 1e160)
-        total = np.linalg.norm(arr / top) if top > 0 else 0.0
-        rel = float(np.linalg.norm(normal / top) / total) if total > 0 else 0.0
+        top = max(float(arr.max()), -float(arr.min())) if arr.size else 0.0
+        if 2.0 ** -400 < top < 2.0 ** 400:               # squares neither overflow nor vanish
+            total = float(np.sqrt(np.einsum("ij,ij->", arr, arr)))
+            rel = float(np.sqrt(normal @ normal)) / total
+        else:        # norms in units of the largest entry (no overflow for 1e160)
+            total = np.linalg.norm(arr / top) if top > 0 else 0.0
+            rel = float(np.linalg.norm(normal / top) / total) if total > 0 else 0.0
         if rel > TANGENT_WARN:
             warnings.warn(f"field is not tangent (normal component {rel:.2e} of its norm); "
                           "projected onto the face planes", UserWarning, stacklevel=4)
-        return (arr - normal[:, None] * n).reshape(-1), {"normal_component": rel}
+        arr -= normal[:, None] * n
+        return arr.reshape(-1), {"normal_component": rel}
 
     def _report_details(self, x, parts, harmonic) -> dict:
         out = dict(self.topology)
