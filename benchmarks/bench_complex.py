@@ -1,5 +1,8 @@
 """Benchmark of the generic layer: complex build, boundary matrices, gudhi Betti numbers,
-cohomology basis, peak memory, on triangle tori and thick torus shells of tets.
+cohomology basis, peak memory, on triangle tori and thick torus shells of tets; then the
+rank-1 weak Hodge Laplacian ``dec.laplacian(sc, 1, kind)`` for the two diagonal stars, its
+cached second call, and for the Galerkin (Whitney) star, whose ``L_1`` is refused (its down
+part needs a dense inverse), the mass matrix ``M_1 = star(sc, 1, "galerkin")`` and ``L_0``.
 
 Each size runs in a fresh subprocess (so peak RSS is its own). The baseline, timed in the same
 process, is libigl's C++ edge enumeration ``igl.edges`` (triangles) or one
@@ -73,6 +76,20 @@ def run_case(kind: str, size: int) -> dict:
     row["total_s"] = row["build_s"] + row["boundary_s"] + row["betti_s"] + row["cohomology_s"]
     row["ratio_build_to_baseline"] = row["build_s"] / max(row["baseline_s"], 1e-9)
     row["peak_MB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    from dec import laplacian, star
+
+    for name, call in (("L1_barycentric", lambda: laplacian(sc, 1, "barycentric")),
+                       ("L1_circumcentric", lambda: laplacian(sc, 1, "circumcentric")),
+                       ("M1_galerkin", lambda: star(sc, 1, "galerkin")),
+                       ("L0_galerkin", lambda: laplacian(sc, 0, "galerkin")),
+                       ("L1_cached", lambda: laplacian(sc, 1, "barycentric"))):
+        t = time.perf_counter()
+        try:
+            call()
+            row[f"{name}_s"] = time.perf_counter() - t
+        except ValueError:              # e.g. a circumcentric star that is not invertible
+            row[f"{name}_s"] = None
+    row["peak_laplacian_MB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return row
 
 
@@ -109,6 +126,18 @@ def main() -> None:
             a, b = rs[-2], rs[-1]
             k = math.log(b["total_s"] / a["total_s"]) / math.log(b["size"] / a["size"])
             print(f"{kind}: total time grows as n^{k:.2f} between {a['size']} and {b['size']}")
+    print()
+    print(f"{'kind':4} {'size':>9} {'L1bary':>7} {'L1circ':>7} {'M1gal':>7} {'L0gal':>7} "
+          f"{'cached':>7} {'peakMB':>7}   (rank-1 Laplacian per star kind; cached 2nd call)")
+
+    def cell(x):
+        return f"{x:7.2f}" if x is not None else f"{'-':>7}"
+
+    for r in rows:
+        print(f"{r['kind']:4} {r['size']:9d} {cell(r['L1_barycentric_s'])} "
+              f"{cell(r['L1_circumcentric_s'])} {cell(r['M1_galerkin_s'])} "
+              f"{cell(r['L0_galerkin_s'])} {cell(r['L1_cached_s'])} "
+              f"{r['peak_laplacian_MB']:7.0f}")
 
 
 if __name__ == "__main__":

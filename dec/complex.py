@@ -35,6 +35,16 @@ Lookup uses an integer key per simplex: ``key_0(r) = r`` and
 ``key_j(r_0..r_j) = rank_{j-1}(r_0..r_{j-1}) * n_0 + r_j`` on vertex rows, with ``rank`` the
 lexicographic position; keys sort like the simplices and are below ``n_{j-1} * n_0``, far below
 2**63 for any complex that fits in memory.
+
+Build: the candidates of level ``j`` are the ``(j+1)``-subsets of the given simplices; the
+first part of a candidate's key is read from the face table of level ``j-1`` (the index of
+every face of every given simplex, kept as ``_tables``), so no key is looked up. One value sort
+of ``key << b | position`` per level (:func:`_sorted_order`) gives the distinct faces, their
+table (scatter of the ranks) and, for the codimension-1 faces of an input array, the CSR
+matrix of ``boundary(dim)`` (rows: the sorted runs; columns: the positions). The other
+boundary matrices come from the tables when first asked for. The topology checks
+(``is_manifold``, ``is_orientable``) are one connected-components pass over a graph built from
+these tables (corners of the stars; the doubled dual graph), with no further sort or lookup.
 """
 
 from __future__ import annotations
@@ -93,20 +103,25 @@ def _sort_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     sign = np.where(inv % 2 == 0, 1, -1).astype(np.int8)
     return sorted_rows, sign
 
-def _sorted_order(keys: np.ndarray, bound: int) -> tuple[np.ndarray, np.ndarray]:
+def _sorted_order(keys: np.ndarray, bound: int, *,
+                  overwrite: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Stable sort of non-negative int64 keys below ``bound``: ``(order, keys[order])``.
 
     When the key and its position fit in 63 bits together, one ``np.sort`` of
     ``key << b | position`` (values, not an argsort: several times faster) gives both; ties
-    come out in position order, as a stable argsort would give them.
+    come out in position order, as a stable argsort would give them. With ``overwrite`` the
+    packing is done in ``keys``' own memory (which then holds the sorted keys).
     """
     n = len(keys)
     ib = max(1, (n - 1).bit_length())
     if max(1, (int(bound) - 1).bit_length()) + ib <= 63:
-        packed = keys << ib
+        packed = keys if overwrite else keys.copy()
+        packed <<= ib
         packed |= np.arange(n, dtype=np.int64)
         packed.sort()
-        return packed & ((1 << ib) - 1), packed >> ib
+        order = packed & ((1 << ib) - 1)
+        packed >>= ib
+        return order, packed
     order = np.argsort(keys, kind="stable")
     return order, keys[order]
 
@@ -162,6 +177,9 @@ class SimplicialComplex:
         self._keys: list[np.ndarray] = [rows0]       # sorted keys per level
         self._lex2store: list[np.ndarray | None] = [None]
         self._boundary_cache: dict[tuple[int, bool], sp.csr_matrix] = {}
+        #: for each entry of boundary(dim) (CSR order), the column of its face in
+        #: _top_faces(dim - 1), when the build made boundary(dim) (else None)
+        self._entry_face: np.ndarray | None = None
         n = self._dim
         # _tables[j][k]: (m_j, C(j+1, k+1)) index of the k-face of each given j-simplex, one
         # column per local vertex subset in itertools.combinations order (level 0: the rows)
@@ -170,10 +188,17 @@ class SimplicialComplex:
         self._rep: list[np.ndarray | None] = [None]
         for k in range(1, n + 1):
             parts = self._parts(k)
-            keys = np.concatenate([
-                (self._tables[j][k - 1][:, pre] * self._N + given[j][:, last]).reshape(-1)
-                for j, _, _, pre, last in parts])
-            order, skeys = _sorted_order(keys, len(self._keys[k - 1]) * self._N)
+            blocks = []
+            for j, _, _, pre, last in parts:
+                block = self._tables[j][k - 1][:, pre]          # a new (m_j, C) array
+                block *= self._N
+                block += given[j][:, last]
+                blocks.append(block.reshape(-1))
+            keys = blocks[0] if len(blocks) == 1 else np.concatenate(blocks)
+            n_cand = len(keys)
+            order, skeys = _sorted_order(keys, len(self._keys[k - 1]) * self._N,
+                                         overwrite=True)
+            del keys, blocks
             if k == n and top_rows_input:
                 top = given[n]
                 dup = np.nonzero(skeys[1:] == skeys[:-1])[0]
@@ -190,9 +215,11 @@ class SimplicialComplex:
             new = np.empty(len(skeys), dtype=bool)
             new[:1] = True
             np.not_equal(skeys[1:], skeys[:-1], out=new[1:])
-            rank = np.cumsum(new) - 1
-            inv = np.empty(len(keys), dtype=np.int64)
+            rank = np.cumsum(new, dtype=np.int64)
+            rank -= 1
+            inv = np.empty(n_cand, dtype=np.int64)
             inv[order] = rank
+            del rank
             rep = order[new]
             for j, start, C, _, _ in parts:
                 if j > k:
@@ -208,11 +235,15 @@ class SimplicialComplex:
                 # the CSR matrix of boundary(n) without a further sort
                 m = len(given[n])
                 sign = np.array([(-1.0) ** (n - c) for c in range(n + 1)])
-                indptr = np.append(np.nonzero(new)[0], len(new))
-                B = sp.csr_matrix((sign[order % (n + 1)], order // (n + 1), indptr),
-                                  shape=(len(rep), m))
-                B.sort_indices()
+                indptr = np.empty(len(rep) + 1, dtype=np.int64)
+                indptr[:-1] = np.flatnonzero(new)
+                indptr[-1] = len(new)
+                t, c = np.divmod(order, n + 1)
+                B = sp.csr_matrix((sign[c], t, indptr), shape=(len(rep), m))
+                B.sort_indices()          # a check: they are sorted
                 self._boundary_cache[(n, False)] = B
+                # which local face of its top simplex each entry of boundary(n) is
+                self._entry_face = c.astype(np.int8)
             self._rows.append(rows)
             self._keys.append(ukeys)
             self._lex2store.append(None)
@@ -1020,9 +1051,12 @@ class SimplicialComplex:
         inner = np.nonzero(cc == 2)[0]
         p = Bn.indptr[inner]
         t1, t2 = Bn.indices[p].astype(np.int64), Bn.indices[p + 1].astype(np.int64)
-        T = self._top_faces(n - 1)
-        c1 = np.argmax(T[t1] == inner[:, None], axis=1)
-        c2 = np.argmax(T[t2] == inner[:, None], axis=1)
+        if self._entry_face is not None:          # the local faces, from the build
+            c1, c2 = self._entry_face[p], self._entry_face[p + 1]
+        else:
+            T = self._top_faces(n - 1)
+            c1 = np.argmax(T[t1] == inner[:, None], axis=1)
+            c2 = np.argmax(T[t2] == inner[:, None], axis=1)
         a_list, b_list = [], []
         for Q in itertools.combinations(range(n), j + 1):
             lut = np.array([pos_j[tuple(f[q] for q in Q)] for f in faces], dtype=np.int64)

@@ -143,9 +143,9 @@ def _assemble(g: _Metric, k: int, kind: str) -> tuple[sp.csr_matrix, sp.csr_matr
         return up, None
     s = g.star_values(k, kind)
     B = sc.boundary(k)                                 # (n_{k-1}, n_k) = d_{k-1}^T
-    W = B.copy()
-    W.data *= np.repeat(g.star_inverse_values(k - 1, kind), np.diff(W.indptr))
-    down = (B.T.tocsr() @ W).tocsr()
+    W = B.T.tocsr()                                    # d_{k-1}, its columns scaled:
+    W.data *= g.star_inverse_values(k - 1, kind)[W.indices]
+    down = (W @ B).tocsr()
     down.sort_indices()
     scale = np.repeat(s, np.diff(down.indptr))         # s_i of every entry (i, j)
     scale *= s[down.indices]

@@ -152,7 +152,8 @@ class _Metric:
             self.memo = {}
         self.n = sc.dim
         self._faces = None
-        #: centres of the faces of the top simplices, shared by the degrees of one call
+        #: centres of the faces of the top simplices (and circumcentric heights), shared by
+        #: the degrees of one call
         self.centres: dict[str, dict] = {}
 
     def get(self, key, make):
@@ -363,8 +364,10 @@ def _dual(g: _Metric, k: int, kind: str) -> np.ndarray:
         if S not in cent:
             if len(S) == 1:
                 cent[S] = P[:, S[0], :]
+            elif kind == "circumcentric" and len(S) == 2:      # as _circumcentres does
+                cent[S] = P[:, S[0], :] + 0.5 * (P[:, S[1], :] - P[:, S[0], :])
             elif kind == "circumcentric":
-                cent[S] = _circumcentres(P[:, list(S), :])
+                cent[S] = _circumcentres(P if len(S) == n + 1 else P[:, list(S), :])
             else:
                 total = P[:, S[0], :] + P[:, S[1], :]
                 for v in S[2:]:
@@ -372,7 +375,7 @@ def _dual(g: _Metric, k: int, kind: str) -> np.ndarray:
                 cent[S] = total / len(S)
         return cent[S]
 
-    heights: dict[tuple[tuple[int, ...], int], np.ndarray] = {}
+    heights = g.centres.setdefault("heights", {})
 
     def height(S: tuple[int, ...], v: int) -> np.ndarray:
         # signed distance from cc(S) to cc(S + v), positive towards vertex v
