@@ -111,7 +111,8 @@ def _checked(sc, k, kind, points) -> tuple[_Metric, int, str]:
     return g, k, kind
 
 
-def _assemble(g: _Metric, k: int, kind: str) -> tuple[sp.csr_matrix, sp.csr_matrix | None]:
+def _assemble(g: _Metric, k: int, kind: str,
+              sort: bool = True) -> tuple[sp.csr_matrix, sp.csr_matrix | None]:
     r"""Assemble up and down, exactly symmetric without averaging.
 
     With a diagonal star :math:`s` and the integer boundary matrices:
@@ -136,7 +137,8 @@ def _assemble(g: _Metric, k: int, kind: str) -> tuple[sp.csr_matrix, sp.csr_matr
             W = B.copy()
             W.data *= g.star_values(k + 1, kind)[W.indices]
             up = (W @ B.T.tocsr()).tocsr()
-            up.sort_indices()
+            if sort:
+                up.sort_indices()
     else:
         up = sp.csr_matrix((nk, nk), dtype=np.float64)
     if k == 0:
@@ -146,7 +148,8 @@ def _assemble(g: _Metric, k: int, kind: str) -> tuple[sp.csr_matrix, sp.csr_matr
     W = B.T.tocsr()                                    # d_{k-1}, its columns scaled:
     W.data *= g.star_inverse_values(k - 1, kind)[W.indices]
     down = (W @ B).tocsr()
-    down.sort_indices()
+    if sort:
+        down.sort_indices()
     scale = np.repeat(s, np.diff(down.indptr))         # s_i of every entry (i, j)
     scale *= s[down.indices]
     down.data *= scale
@@ -197,9 +200,11 @@ def laplacian(sc: SimplicialComplex, k: int, kind: StarKind = "barycentric", *,
 def _sum(g: _Metric, k: int, kind: str) -> sp.csr_matrix:
     # the parts from the cache if laplacian_parts made them, else made and dropped (not kept
     # twice: up + down is the matrix kept)
-    up, down = g.memo.get(("laplacian_parts", k, kind)) or _assemble(g, k, kind)
+    up, down = g.memo.get(("laplacian_parts", k, kind)) or _assemble(g, k, kind, sort=False)
     if down is None:
-        return up.copy()
+        up = up.copy()
+        up.sort_indices()
+        return up
     L = (up + down).tocsr()
     L.sort_indices()
     return L

@@ -152,6 +152,7 @@ class _Metric:
             self.memo = {}
         self.n = sc.dim
         self._faces = None
+        self._P: np.ndarray | None = None
         #: centres of the faces of the top simplices (and circumcentric heights), shared by
         #: the degrees of one call
         self.centres: dict[str, dict] = {}
@@ -196,8 +197,11 @@ class _Metric:
         return pts
 
     def top_points(self) -> np.ndarray:
-        """(m, n+1, d) coordinates of the top simplices (sorted vertex order)."""
-        return self.get("P", lambda: self.pts[self.sc.simplices(self.n)])
+        """(m, n+1, d) coordinates of the top simplices (sorted vertex order); kept for this
+        call only (it is the largest array and cheap to gather again)."""
+        if self._P is None:
+            self._P = self.pts[self.sc.simplices(self.n)]
+        return self._P
 
     def vol(self, k: int) -> np.ndarray:
         if k == self.n:
