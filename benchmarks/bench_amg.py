@@ -11,8 +11,9 @@ parts, the parent reports the relative difference of the AMG parts from the dire
 subprocess (the machine has 2 cores shared with other work).
 
 Usage: ``python benchmarks/bench_amg.py [--faces 1e6 1e7] [--direct-max 1e6] [--json]
-[--memory-limit GB] [--laplacians-only]`` (``--direct-max``: largest size also run with the
-direct backend; ``--laplacians-only``: the AMG setup and solves of the two Laplacians alone).
+[--memory-limit GB] [--laplacians-only] [--div-free complement|solve]``
+(``--direct-max``: largest size also run with the direct backend; ``--laplacians-only``:
+the AMG setup and solves of the two Laplacians alone).
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ def _memory_gb() -> tuple[float, float]:
     return out.get("VmRSS", 0.0), out.get("VmHWM", 0.0)
 
 
-def run_case(faces: int, backend: str, out_path: str) -> dict:
+def run_case(faces: int, backend: str, out_path: str, div_free: str = "complement") -> dict:
     import numpy as np
 
     from dec import primitives as P
@@ -71,10 +72,13 @@ def run_case(faces: int, backend: str, out_path: str) -> dict:
         print(f"{name}: {row['stages'][name]}", file=sys.stderr, flush=True)
         return out
 
-    dcp = Decomposer(V, F, backend=None if backend == "direct" else backend)
-    stage("operators", lambda: dcp.L_E)
+    dcp = Decomposer(V, F, backend=None if backend == "direct" else backend,
+                     div_free=div_free)
+    row["div_free"] = div_free
+    stage("operators", lambda: dcp.L_V)
     stage("factor_L_V", lambda: dcp._solver_V)
-    stage("factor_L_E", lambda: dcp._solver_E)
+    if div_free == "solve":            # the complement mode needs L_E only for g
+        stage("factor_L_E", lambda: dcp._solver_E)
     stage("topology", lambda: dcp.topology)
     H = stage("harmonic_basis", dcp._harmonic_matrix)
     v = field()
@@ -88,7 +92,9 @@ def run_case(faces: int, backend: str, out_path: str) -> dict:
     row["peak_GB"] = round(_memory_gb()[1], 2)
     from dec.amg import estimate_direct_nbytes
 
-    for key, solver in (("L_V", dcp._solver_V), ("L_E", dcp._solver_E)):
+    solvers = [("L_V", dcp._solver_V)] + ([("L_E", dcp._solver_E)] if div_free == "solve"
+                                          else [])
+    for key, solver in solvers:
         f = solver.factor
         # after the timings: CHOLMOD's count extracts L (seconds at 1e6 faces)
         info = {"backend": solver.backend, "nbytes_GB": round(solver.nbytes / 1e9, 3),
@@ -103,7 +109,7 @@ def run_case(faces: int, backend: str, out_path: str) -> dict:
         row[key] = info
     np.savez(out_path, coefficients=np.asarray(res.report["harmonic_coefficients"]),
              **{p: getattr(res, p) for p in ("curl_free", "div_free", "harmonic")},
-             **{p: res.potentials[p] for p in ("f", "g")})
+             f=res.f, **({"g": res.g} if div_free == "solve" else {}))
     return row
 
 
@@ -160,6 +166,8 @@ def _agreement(amg_path: str, direct_path: str) -> dict:
     out = {}
     with np.load(amg_path) as a, np.load(direct_path) as d:
         for key in PARTS:
+            if key not in a or key not in d:
+                continue
             out[key] = float(np.linalg.norm(a[key] - d[key]) / np.linalg.norm(d[key]))
         v = d["curl_free"] + d["div_free"] + d["harmonic"]
         out["harmonic_vs_field"] = float(np.linalg.norm(a["harmonic"] - d["harmonic"])
@@ -180,7 +188,11 @@ def main() -> None:
     ap.add_argument("--memory-limit", type=float, default=None, metavar="GB",
                     help="address-space limit of each case (RLIMIT_AS): a MemoryError row "
                          "instead of the machine's OOM killer")
-    ap.add_argument("--case", nargs=3, metavar=("FACES", "BACKEND", "OUT"), help=argparse.SUPPRESS)
+    ap.add_argument("--div-free", default="complement", choices=("complement", "solve"),
+                    help="Decomposer(div_free=...): complement (default; L_E not factored) "
+                         "or solve (both Laplacians, and g compared)")
+    ap.add_argument("--case", nargs=4, metavar=("FACES", "BACKEND", "OUT", "DIV_FREE"),
+                    help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.case and args.memory_limit:
         import resource
@@ -188,7 +200,8 @@ def main() -> None:
         limit = int(args.memory_limit * 1e9)
         resource.setrlimit(resource.RLIMIT_AS, (limit, limit))
     if args.case:
-        print(json.dumps(run_case(int(float(args.case[0])), args.case[1], args.case[2])))
+        print(json.dumps(run_case(int(float(args.case[0])), args.case[1], args.case[2],
+                                  args.case[3])))
         return
     if args.laplacians_only:
         for faces in args.faces:
@@ -201,7 +214,8 @@ def main() -> None:
         paths = {}
         for backend in (["direct"] if faces <= args.direct_max else []) + ["amg"]:
             path = os.path.join(tempfile.gettempdir(), f"dec_bench_amg_{backend}_{int(faces)}.npz")
-            cmd = [sys.executable, __file__, "--case", str(int(faces)), backend, path]
+            cmd = [sys.executable, __file__, "--case", str(int(faces)), backend, path,
+                   args.div_free]
             if args.memory_limit:
                 cmd += ["--memory-limit", str(args.memory_limit)]
             out = subprocess.run(cmd, capture_output=True, text=True, env=env)
@@ -239,13 +253,16 @@ def _table(rows: list[dict]) -> str:
             continue
         s = r["stages"]
         its = res = "-"
+        le = r.get("L_E", {})
         if "last_iterations" in r["L_V"]:
-            its = f"{r['L_V']['last_iterations']}/{r['L_E']['last_iterations']}"
-            res = f"{r['L_V']['last_residual']:.1e}/{r['L_E']['last_residual']:.1e}"
+            its = f"{r['L_V']['last_iterations']}/{le.get('last_iterations', '-')}"
+            res = f"{r['L_V']['last_residual']:.1e}/" + (
+                f"{le['last_residual']:.1e}" if "last_residual" in le else "-")
         agree = r.get("agreement")
-        diff = "-" if agree is None else f"{max(agree[k] for k in PARTS):.1e}"
+        diff = "-" if agree is None else f"{max(agree[k] for k in PARTS if k in agree):.1e}"
+        fle = s["factor_L_E"]["s"] if "factor_L_E" in s else "-"
         lines.append(f"{r['faces']:>9} {r['backend']:>7} {s['operators']['s']:>6} "
-                     f"{s['factor_L_V']['s']:>6} {s['factor_L_E']['s']:>6} "
+                     f"{s['factor_L_V']['s']:>6} {fle:>6} "
                      f"{s['topology']['s']:>6} {s['harmonic_basis']['s']:>7} "
                      f"{s['first_field']['s']:>8} {r['total_s']:>7} "
                      f"{s['further_field']['s']:>6} {r['peak_GB']:>7} {its:>7} {res:>17} "

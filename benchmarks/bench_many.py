@@ -11,7 +11,7 @@ RSS is its own):
   field and in total;
 * ``sequential_s``: ``--sequential`` further fields through ``decompose`` one by one, per
   field; ``ratio`` = many per field / sequential per field;
-* memory: RSS after each stage (mesh, setup, operators, factor L_V, factor L_E, harmonic
+* memory: RSS after each stage (mesh, setup, operators, factor L_V, harmonic
   basis and certificate, first field, many fields) as bytes per face above the previous
   stage, and the peak RSS (``ru_maxrss``).
 
@@ -59,12 +59,10 @@ def run_case(faces: int, n_fields: int, n_sequential: int, chunk_size) -> dict:
     t = time.perf_counter()
     dcp = Decomposer(V, F)
     rss["setup"] = _rss()
-    dcp.L_E  # noqa: B018 - every operator
+    dcp.L_V  # noqa: B018 - the operators (JG_E and L_E only if div_free="solve")
     rss["operators"] = _rss()
     dcp.range_solver("curl_free")
     rss["factor L_V"] = _rss()
-    dcp.range_solver("div_free")
-    rss["factor L_E"] = _rss()
     dcp.certificate  # noqa: B018 - topology, harmonic basis and its certificate
     rss["harmonic basis"] = _rss()
     first = dcp.decompose(v[0])

@@ -177,7 +177,10 @@ class InnerProduct:
         basis kept as factors (with ``rmatmat(y) = a^T y``, e.g. the harmonic basis of
         :class:`hodge.explicit.Decomposer`)."""
         if hasattr(a, "rmatmat"):
-            return a.rmatmat(self.apply(b))
+            dense = getattr(a, "dense", None)
+            if dense is None or self.diagonal is None or b.ndim == 1:
+                return a.rmatmat(self.apply(b))
+            a = dense                 # a few dense columns: the chunked product below
         if self.diagonal is None or b.ndim == 1 or len(b) <= ROW_CHUNK:
             return a.T @ self.apply(b)
         out = None
@@ -370,14 +373,17 @@ class OperatorRange(Range):
         normal matrix on first use)."""
         return self._potential(y)[1]
 
-    def adjoint_residual(self, Q: np.ndarray, scale: np.ndarray | None = None) -> np.ndarray:
+    def adjoint_residual(self, Q: np.ndarray, scale: np.ndarray | None = None, *,
+                         abs_scale: np.ndarray | None = None) -> np.ndarray:
         r""":math:`|A^T M q|_2 / |\,|A^T M|\,|s|\,|_2` per column ``q`` of ``Q`` (``s = q``
-        unless ``scale`` is given): the size of the part of ``q`` this range sees, relative to
-        its size before cancellation; zero exactly when ``q`` is M-orthogonal to the range."""
+        unless ``scale`` is given; ``abs_scale``: ``|s|`` already made): the size of the part
+        of ``q`` this range sees, relative to its size before cancellation; zero exactly when
+        ``q`` is M-orthogonal to the range."""
         Q = np.asarray(Q, dtype=np.float64)
         num = np.linalg.norm(self.adjoint @ Q, axis=0)
-        den = np.linalg.norm(self._abs_adjoint @ np.abs(Q if scale is None else scale),
-                             axis=0)
+        if abs_scale is None:
+            abs_scale = np.abs(Q if scale is None else scale)
+        den = np.linalg.norm(self._abs_adjoint @ abs_scale, axis=0)
         return num / np.maximum(den, TINY)
 
     def _potential(self, x):
@@ -989,7 +995,7 @@ class HodgeDecomposer:
         # each field in units of a power of two near its largest entry (an exact scaling,
         # undone on the outputs): squared norms and Gram sums neither overflow (a field of
         # 1e160 gave NaN residuals) nor underflow (one of 1e-300 gave vacuous zeros)
-        top = np.max(np.abs(X), axis=0) if n else np.zeros(k)
+        top = np.maximum(X.max(axis=0), -X.min(axis=0)) if n else np.zeros(k)
         unit = np.ones(k)
         big = (top > 0) & ((top > 2.0 ** 64) | (top < 2.0 ** -64))
         if big.any():
@@ -1050,10 +1056,11 @@ class HodgeDecomposer:
             cy = ip.inner(H, y) if d else np.zeros((0, k))
             off_norm = np.sqrt(np.einsum("ij,ij->j", cy, cy))
             complement_res = np.zeros(k)
+            scratch = np.abs(X)                   # |x|, then the reconstruction gap below
             for r in core.ranges:
                 if isinstance(r, OperatorRange) and r is not comp:
                     complement_res = np.maximum(complement_res,
-                                                r.adjoint_residual(y, scale=X))
+                                                r.adjoint_residual(y, abs_scale=scratch))
         elif self.harmonic_from == "remainder":
             # the part of the remainder h off the certified space: h - H H^T M h
             if d:
@@ -1065,7 +1072,12 @@ class HodgeDecomposer:
             del off
         # |x - sum of the parts| / |x|, the sum including the harmonic projection H c (for
         # "remainder" variants: with h replaced by H c, so the sum is not exact by design)
-        if absorb is not None or comp is not None:
+        if comp is not None:
+            gap = scratch
+            np.copyto(gap, X)
+            for p in parts.values():
+                gap -= p
+        elif absorb is not None:
             gap = X.copy()
             for p in parts.values():
                 gap -= p

@@ -168,6 +168,12 @@ class FactoredFieldBasis:
             self.DENSE_MAX else None
 
     @property
+    def dense(self) -> np.ndarray | None:
+        """The dense array when it is kept (at most :data:`DENSE_MAX` columns; read-only
+        use), else None."""
+        return self._dense
+
+    @property
     def nbytes(self) -> int:
         """Bytes held by the factors (the gradient is the decomposer's)."""
         L = self._local
