@@ -78,7 +78,7 @@ def run_case(kind: str, size: int, baseline: bool, mesh_file: str | None = None,
     row = {"kind": kind, "faces": len(F), "div_free": div_free}
     t = time.perf_counter()
     dcp = Decomposer(V, F, div_free=div_free)
-    dcp.L_E  # noqa: B018 - builds every operator
+    dcp.L_V  # noqa: B018 - builds the operators (JG_E and L_E only for div_free="solve")
     row["operators_s"] = time.perf_counter() - t
     t = time.perf_counter()
     dcp._solver_V  # noqa: B018
