@@ -122,8 +122,19 @@ def _sorted_order(keys: np.ndarray, bound: int, *,
         order = packed & ((1 << ib) - 1)
         packed >>= ib
         return order, packed
-    order = np.argsort(keys, kind="stable")
-    return order, keys[order]
+    # keys too wide to pack with a position: an unstable argsort, then the dense rank of each
+    # key (below n, so that rank and position fit together) packed with the position and
+    # sorted again, which puts equal keys in position order
+    order = np.argsort(keys)
+    skeys = keys[order]
+    rank = np.empty(n, dtype=np.int64)
+    rank[:1] = 0
+    np.cumsum(skeys[1:] != skeys[:-1], out=rank[1:])
+    rank <<= ib
+    rank |= order
+    rank.sort()
+    rank &= (1 << ib) - 1
+    return rank, skeys
 
 
 class SimplicialComplex:
