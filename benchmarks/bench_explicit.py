@@ -12,7 +12,9 @@ harmonic basis is timed as the certified basis the decomposer keeps (no copy of 
 ``harmonic_basis()`` makes: 2.4 GB for 101 fields at 1e6 faces). ``--stages`` prints the
 per-stage times of the report (``report["timings"]``) as well.
 
-Usage: ``python benchmarks/bench_explicit.py [--max 1e6] [--baseline-max 1e6] [--json]``
+Usage: ``python benchmarks/bench_explicit.py [--max 1e6] [--baseline-max 1e6] [--json]
+[--div-free complement,solve] [--batch [FACES ...]] [--amg [FACES ...]]`` (the issue's one
+run: ``--baseline-max 1e6 --kinds torus --batch --amg``)
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import resource
 import subprocess
 import sys
@@ -134,6 +137,14 @@ def main() -> None:
     ap.add_argument("--div-free", default="complement",
                     help="comma-separated modes of Decomposer(div_free=...): complement "
                          "(default), solve")
+    ap.add_argument("--batch", type=float, nargs="*", default=None, metavar="FACES",
+                    help="also the batch row: 100 further fields through decompose_many at "
+                         "these sizes (benchmarks/bench_many.py; default 1e6 when given "
+                         "without sizes)")
+    ap.add_argument("--amg", type=float, nargs="*", default=None, metavar="FACES",
+                    help="also the AMG rows at these sizes (benchmarks/bench_amg.py: time, "
+                         "memory, and agreement with the direct parts up to 1e6; default "
+                         "1e6 1e7 when given without sizes)")
     ap.add_argument("--case", nargs=5, help=argparse.SUPPRESS)
     ap.add_argument("--make-mesh", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -189,8 +200,28 @@ def main() -> None:
         if len(rs) >= 2:
             a, b = rs[-2], rs[-1]
             k = math.log(b["total_s"] / a["total_s"]) / math.log(b["faces"] / a["faces"])
+            # least-squares slope of log time over every size
+            x = [math.log(r["faces"]) for r in rs]
+            y = [math.log(r["total_s"]) for r in rs]
+            mx, my = sum(x) / len(x), sum(y) / len(y)
+            fit = sum((u - mx) * (w - my) for u, w in zip(x, y, strict=True)) / sum(
+                (u - mx) ** 2 for u in x)
             print(f"{kind} ({mode}): total time grows as n^{k:.2f} between {a['faces']} and "
-                  f"{b['faces']}")
+                  f"{b['faces']}; fitted over {len(rs)} sizes: n^{fit:.2f}")
+    here = os.path.dirname(os.path.abspath(__file__))
+    if args.batch is not None:
+        sizes = ",".join(str(int(f)) for f in (args.batch or [1e6]))
+        print("\nbatch (benchmarks/bench_many.py, 100 further fields, 1 BLAS thread):",
+              flush=True)
+        subprocess.run([sys.executable, os.path.join(here, "bench_many.py"), "--sizes", sizes,
+                        "--fields", "100", "--sequential", "5", "--blas-threads", "1"],
+                       check=False)
+    if args.amg is not None:
+        faces = [str(int(f)) for f in (args.amg or [1e6, 1e7])]
+        print("\nAMG backend (benchmarks/bench_amg.py; agreement with the direct parts where "
+              "both run):", flush=True)
+        subprocess.run([sys.executable, os.path.join(here, "bench_amg.py"), "--faces", *faces,
+                        "--direct-max", "1e6", "--memory-limit", "16"], check=False)
 
 
 if __name__ == "__main__":

@@ -147,6 +147,31 @@ def relative_betti_1(sc: SimplicialComplex, field: int = 2) -> int:
     return surface_betti(sc, field)[1]
 
 
+def euler_surface_betti(sc: SimplicialComplex) -> tuple[list[int], int]:
+    r"""``(betti, relative_b1)`` of an orientable manifold surface (closed or with boundary)
+    without gudhi, by the Euler-Poincare formula :math:`\chi = b_0 - b_1 + b_2` (exact over
+    any field for a finite complex), with :math:`b_0` and :math:`b_2` counted:
+    :math:`b_0` = connected components, :math:`b_2` = closed components (on a manifold
+    surface a 2-cycle is a union of closed components, each one a cycle, orientable ones over
+    Z as well as Z/2); relative to the boundary, :math:`b_0(M, \partial M)` = closed
+    components, :math:`b_2(M, \partial M)` = components (every face of a connected surface,
+    with the orientation, is a relative cycle), and :math:`\chi(M, \partial M) = \chi(M)`
+    (the boundary is a union of circles). For the explicit decomposition above
+    ``GUDHI_MAX_FACES`` (gudhi's simplex tree of 3e7 simplices: 40 s and 4 GB at 1e7 faces);
+    the caller must have checked the surface is a manifold and orientable. Tests compare it
+    with :func:`surface_betti` (gudhi)."""
+    ncomp, labels = sc.connected_components()
+    chi = sc.euler_characteristic()
+    emask = sc.coface_count(1) == 1
+    bE = sc.simplices(1)[emask]
+    with_boundary = np.zeros(ncomp, dtype=bool)
+    if len(bE):
+        with_boundary[labels[sc.index(0, bE[:, :1]).reshape(-1)]] = True
+    closed = int(ncomp - with_boundary.sum())
+    b1 = ncomp + closed - chi
+    return [int(ncomp), int(b1), closed], int(closed + ncomp - chi)
+
+
 def surface_betti(sc: SimplicialComplex, field: int = 2) -> tuple[list[int], int]:
     """``(betti, relative_b1)``: the Betti numbers ``[b0, b1, b2]`` of the surface ``sc`` and
     :math:`b_1(M \\cup C\\partial M) = b_1(M, \\partial M)` (``b1`` itself when closed),

@@ -88,6 +88,10 @@ INNER_PRODUCTS = ("area", "barycentric", "circumcentric", "galerkin")
 #: ``"solve"``: :math:`JG_E g` with :math:`L_E g = C x` for every field (the report's
 #: formulas; ``h`` is then the remainder :math:`x - G_V f - JG_E g`).
 DIV_FREE_MODES = ("complement", "solve")
+#: Above this many faces the topology stage takes the Betti numbers from the Euler-Poincare
+#: formula with b0 and b2 counted (exact for a 2-complex) instead of gudhi's persistence
+#: (16 s and over a GB at 4e6 faces).
+GUDHI_MAX_FACES = 2_000_000
 #: Columns per block of the Poisson solves that remove the exact parts of the cocycle fields.
 BASIS_BLOCK = 16
 #: Random unit probes of the M-orthonormality of the harmonic basis, and the largest error
@@ -285,6 +289,9 @@ class Decomposer(HodgeDecomposer):
 
     kind = "explicit"
     harmonic_from = "remainder"
+    #: Where the Betti numbers came from: ``"gudhi"``, or above :data:`GUDHI_MAX_FACES`
+    #: faces the Euler-Poincare formula (:func:`dec.boundary.euler_surface_betti`).
+    betti_source = "gudhi"
 
     def __init__(self, V, F, *, backend: str | None = None, tree: str = "bfs",
                  inner_product="area", boundary: str = "tangential",
@@ -513,8 +520,9 @@ class Decomposer(HodgeDecomposer):
     # ---------------------------------------------------------------- topology
     @cached_property
     def topology(self) -> dict:
-        """Betti numbers (gudhi, Z/2), genus and boundary loops per component (from chi), and
-        the expected harmonic dimension of the chosen boundary condition.
+        """Betti numbers (gudhi, Z/2; above :data:`GUDHI_MAX_FACES` faces the Euler-Poincare
+        formula, :attr:`betti_source`), genus and boundary loops per component (from chi),
+        and the expected harmonic dimension of the chosen boundary condition.
 
         ``b1`` is gudhi's :math:`b_1(M)` (the dimension of the tangential harmonic space) and
         ``relative_b1`` the :math:`b_1` of :math:`M` with a cone over its boundary, i.e.
@@ -529,7 +537,14 @@ class Decomposer(HodgeDecomposer):
         with self._timed("topology"):
             sb = self.surface_boundary
             genera = sb.component_genera
-            if sb.n_loops:
+            if len(self.F) > GUDHI_MAX_FACES:
+                from dec.boundary import euler_surface_betti
+
+                # Euler-Poincare with b0, b2 counted (exact); the harmonic certificate's
+                # measured count stays the independent check
+                b2, relative = euler_surface_betti(self.complex)
+                self.betti_source = "Euler-Poincare (b0, b2 counted)"
+            elif sb.n_loops:
                 from dec.boundary import surface_betti
 
                 # one gudhi run: M at filtration 0, the cone over its boundary at 1
@@ -538,7 +553,7 @@ class Decomposer(HodgeDecomposer):
                 b2 = self.complex.betti_numbers(2)
                 relative = int(b2[1])
             expected_sum = int(sb.component_b1.sum())
-            out = {"betti": b2, "genus": int(genera.sum()),
+            out = {"betti": b2, "betti_source": self.betti_source, "genus": int(genera.sum()),
                    "component_genera": genera.tolist(), "components": len(genera),
                    "boundary": self.boundary, "boundary_loops": sb.n_loops,
                    "component_boundary_loops": sb.component_loops.tolist(),
@@ -610,6 +625,8 @@ class Decomposer(HodgeDecomposer):
         source = ("gudhi b1 (Z/2) of the surface" if self.boundary == "tangential"
                   or not self.surface_boundary.n_loops else
                   "gudhi b1 (Z/2) of the surface with a cone over its boundary")
+        if self.betti_source != "gudhi":
+            source = source.replace("gudhi", self.betti_source)
         return HarmonicSpace(
             basis=H, expected_dim=expected, expected_source=source, method=method,
             checks=(

@@ -337,3 +337,52 @@ def test_harmonic_basis_is_the_span_of_the_cocycle_fields_minus_exact_parts(boun
     names = [c.name for c in dcp.certificate.checks]
     assert "M-orthonormality of the basis (random probes)" in names
     assert dcp.certificate.passed
+
+
+# ---------------------------------------------------------------- Euler-Poincare (issue 13)
+def _euler_cases():
+    from dec import primitives as P
+
+    two = P.torus()
+    V2, F2 = P.genus_surface(2)
+    return {
+        "torus": two,
+        "sphere": P.icosphere(2),
+        "genus2": (V2, F2),
+        "annulus": P.annulus(n_radial=3),
+        "holed torus": P.holed_torus(5, hole_radius=0.2, n_major=32, n_minor=16),
+        "torus + annulus": _disjoint(two, P.annulus(n_radial=3)),
+    }
+
+
+def _disjoint(a, b):
+    (Va, Fa), (Vb, Fb) = a, b
+    return np.vstack([Va, Vb + 10.0]), np.vstack([Fa, Fb + len(Va)])
+
+
+@pytest.mark.parametrize("name", sorted(_euler_cases()))
+def test_euler_poincare_betti_equal_gudhi(name):
+    """The Betti numbers of big surfaces (Euler-Poincare with b0, b2 counted) equal gudhi's,
+    and so does the relative b1 (gudhi on the surface with a cone over its boundary)."""
+    from dec import SimplicialComplex
+    from dec.boundary import euler_surface_betti, surface_betti
+
+    V, F = _euler_cases()[name]
+    sc = SimplicialComplex(F, points=V)
+    assert euler_surface_betti(sc) == surface_betti(sc, 2)
+
+
+def test_decomposer_uses_euler_poincare_above_the_gudhi_limit(monkeypatch):
+    import hodge.explicit as ex
+    from dec import primitives as P
+
+    V, F = P.holed_torus(5, hole_radius=0.2, n_major=32, n_minor=16)
+    ref = ex.Decomposer(V, F)
+    monkeypatch.setattr(ex, "GUDHI_MAX_FACES", 10)
+    big = ex.Decomposer(V, F)
+    assert big.topology["betti_source"].startswith("Euler") and ref.betti_source == "gudhi"
+    for key in ("betti", "b1", "relative_b1", "expected_harmonic_dim"):
+        assert big.topology[key] == ref.topology[key]
+    cert = big.certificate
+    assert cert.passed and cert.expected_source.startswith("Euler-Poincare")
+    assert cert.found_dim == ref.certificate.found_dim == 2 + 5 - 1
