@@ -118,6 +118,14 @@ SAMPLE_RANK_TOL = 1e-8
 #: Relative residual at which the refinement of the sampling solves stops (below PSDSolver's
 #: rtol of 1e-12, above its round-off floor of about 2e-14 on the built-in bands).
 SAMPLE_TARGET = 1e-13
+#: Relative shift of the two range factors (PSDSolver's ``shift``; its default is 1e-10).
+#: Refinement multiplies the error along an eigenvalue ``mu`` of the Jacobi-scaled matrix by
+#: ``shift / (mu + shift)`` per step: on the wireframe at 3e5 tets the divergence-free
+#: residuals after one, two, three steps are 2.6e-8, 1.1e-11, 3.3e-14 with 1e-10 and 2.6e-10,
+#: 3.3e-14 with 1e-12 (the round-off floor), so every block solve of L_F takes one step
+#: fewer (3 instead of 4, 2 instead of 3 for the samples: the largest single cost of the
+#: harmonic space). The shift changes no output (tests/test_implicit.py).
+RANGE_SHIFT = 1e-12
 #: Floor of the surface weights, relative to the mean level-set area per tet: a tet that the
 #: level set barely cuts (a corner within 1e-3 h of a grid vertex holds ~1e-7 of the mean
 #: area) would make the two Laplacians as ill-conditioned as its area is small (refinement
@@ -332,7 +340,7 @@ class ImplicitDecomposer(HodgeDecomposer):
         ip, backend = self.inner_product, self.backend
 
         def psd(N):
-            return PSDSolver(N.tocsc(), backend=backend)
+            return PSDSolver(N.tocsc(), shift=RANGE_SHIFT, backend=backend)
 
         inv = sp.diags(1.0 / self.M)
         return [
@@ -512,14 +520,19 @@ class ImplicitDecomposer(HodgeDecomposer):
                 "band (the crossing tets, tet_band's default) ")
 
         if d:
-            # Q = M^(-1/2) Y C: C from the eigenvectors, then a second orthonormalisation by
-            # the Cholesky factor of C^T (Y^T Y) C (the d x d Gram matrix of Y C, from the
-            # exact Gram matrix of the samples: no second pass over the tall blocks)
+            # Q = M^(-1/2) Y C: C from the eigenvectors, then orthonormalised by the Cholesky
+            # factor of C^T (Y^T Y) C (the d x d Gram matrix of Y C, from the exact Gram
+            # matrix of the samples: no pass over the tall blocks). Q is M-orthonormal to
+            # about 1e-12 (the eigenvectors' error), which moves the Ritz values below by
+            # as little relative to themselves; the core M-orthonormalises the harmonic
+            # basis it is handed (2g columns). A second, exact orthonormalisation of Q
+            # itself (Q^T Q and a triangular solve over the tall matrix) cost 4 s at 1e6
+            # tets and changed nothing measurable.
             C = V_[:, :d] / s[:d]
             R = np.linalg.cholesky(C.T @ gram @ C)
             C = C @ sla.solve_triangular(R, np.eye(d), lower=True).T
-            # Q = sum over the rounds Y_b C_b, by blocks of rows (no second full-size
-            # array: at 1e6 tets with d = 54 one is 1.3 GB)
+            # Q = sum over the rounds Y_b C_b / sqrt(M), by blocks of rows (no second
+            # full-size array: at 1e6 tets with d = 54 one is 1.3 GB)
             Q = np.empty((3 * k, d))
             Cb = np.split(C, np.cumsum([B.shape[1] for B in blocks])[:-1])
             step = 1 << 16
@@ -528,13 +541,8 @@ class ImplicitDecomposer(HodgeDecomposer):
                 np.matmul(blocks[0][r0:r0 + step], Cb[0], out=out)
                 for B, Ci in zip(blocks[1:], Cb[1:], strict=True):
                     out += B[r0:r0 + step] @ Ci
+                out /= sw[r0:r0 + step, None]
             del blocks
-            # and the exact one, from the Gram matrix of Q itself (one GEMM; C^T gram C
-            # carries the eigenvectors' error, ~1e-12 here): Q <- Q R^-T by an in-place
-            # triangular solve on the transposed view
-            R = np.linalg.cholesky(Q.T @ Q)
-            Q = sla.blas.dtrsm(1.0, R, Q.T, lower=1, overwrite_b=1).T
-            Q /= sw[:, None]
             QLQ, MQ = self._rayleigh_matrices(Q)
         else:
             del blocks
@@ -556,21 +564,26 @@ class ImplicitDecomposer(HodgeDecomposer):
         :math:`L_H = D^T M_V^{-1} D + C_3^T M_{F^i}^{-1} C_3` (:math:`D = G^T M_T`), the
         tall products taken over blocks of ``rows`` rows (at 1e6 tets :math:`C_3 Q` alone
         is 6e6 x d: 2.6 GB for d = 54)."""
-        MT = self.mass["M_T"]
+        # every Gram sum is written B^T B of one weighted block (numpy then calls the
+        # symmetric rank-k update, half the flops of a general product: 2.5 s at 1e6 tets)
+        sMT = np.sqrt(self.mass["M_T"])
         d = Q.shape[1]
         MQ = np.zeros((d, d))
         DQ = np.zeros((self.G.shape[1], d))
         for s in range(0, len(Q), rows):
-            blk = MT[s:s + rows, None] * Q[s:s + rows]
-            MQ += Q[s:s + rows].T @ blk
+            blk = sMT[s:s + rows, None] * Q[s:s + rows]
+            MQ += blk.T @ blk
+            blk *= sMT[s:s + rows, None]
             DQ += self.G[s:s + rows].T @ blk              # D Q, D = G^T M_T
         del blk
-        QLQ = DQ.T @ (DQ / self.mass["M_V"][:, None])
+        DQ /= np.sqrt(self.mass["M_V"])[:, None]
+        QLQ = DQ.T @ DQ
         del DQ
-        wF = np.repeat(1.0 / self.mass["M_Fi"], 3)
+        swF = np.repeat(1.0 / np.sqrt(self.mass["M_Fi"]), 3)
         for s in range(0, self.C_3.shape[0], rows):
             X = self.C_3[s:s + rows] @ Q
-            QLQ += X.T @ (wF[s:s + rows, None] * X)
+            X *= swF[s:s + rows, None]
+            QLQ += X.T @ X
         return 0.5 * (QLQ + QLQ.T), 0.5 * (MQ + MQ.T)
 
     def _abs_adjoint(self, r) -> sp.csr_matrix:
@@ -581,14 +594,20 @@ class ImplicitDecomposer(HodgeDecomposer):
             cache[r.name] = abs(r.adjoint).tocsr()
         return cache[r.name]
 
-    def _sample_kernel(self, Z: np.ndarray) -> np.ndarray:
+    def _sample_kernel(self, Z: np.ndarray, scaled: bool = False) -> np.ndarray:
         r""":math:`P_H Z` for a block of columns, without temporaries per part: ``Z`` minus
         its curl-free and divergence-free projections, then projected onto the tangent
         planes. The last step removes the normal part of ``Z`` and, in the same pass, the
         normal round-off of the two projections (exactly tangential in exact arithmetic;
         the surface weights amplify that round-off where a tet holds little level-set area):
         the same as :meth:`project_harmonic_space` followed by the removal of the normal
-        round-off, which is what the samples were made with before."""
+        round-off, which is what the samples were made with before.
+
+        ``scaled``: measure the solves' residuals against the size of the right-hand sides
+        before cancellation (``|A^T M| |Z|``; needed when ``Z`` may already lie near the
+        complement of a range, e.g. a field in ker H2). Random samples do not: their
+        right-hand sides are of the size of those terms (measured: ``|b|`` is 0.3-0.5 of
+        it), and the two products with ``|A^T M|`` cost 2.5 s at 1e6 tets."""
         P = None
         absZ = None
         for r in self.core.ranges:
@@ -596,11 +615,13 @@ class ImplicitDecomposer(HodgeDecomposer):
                 # the range's projection A N^+ A^T M Z, with the refinement stopped at
                 # SAMPLE_TARGET (the stalling last step towards PSD_TARGET changes nothing
                 # the samples need: measured residuals 1.5e-8, 3e-12, 1.9e-14, 1.9e-14)
-                if absZ is None:
-                    absZ = np.abs(Z)
                 b = r.adjoint @ Z
-                scale = self._abs_adjoint(r) @ absZ
-                scale = np.sqrt(np.einsum("ij,ij->j", scale, scale))
+                scale = None
+                if scaled:
+                    if absZ is None:
+                        absZ = np.abs(Z)
+                    scale = self._abs_adjoint(r) @ absZ
+                    scale = np.sqrt(np.einsum("ij,ij->j", scale, scale))
                 part = r.A @ r.solver.solve(b, scale=scale, target=SAMPLE_TARGET)
                 del b
                 if P is None:

@@ -153,15 +153,19 @@ def interior_faces(sc: SimplicialComplex, V: np.ndarray) -> InteriorFaces:
 def _face_rows(faces: InteriorFaces, vec1: np.ndarray, vec2: np.ndarray, ncols: int):
     """Rows ``|f| (v_{t1} . vec1 - v_{t2} . vec2)``-type matrix for one output per face.
 
-    Written straight into CSR (6 entries per row: no COO sort)."""
+    Written straight into CSR with sorted indices (6 entries per row, the lower-numbered
+    tet's three first: no sort pass)."""
     nf = len(faces)
-    cols = np.concatenate([3 * faces.t1[:, None] + np.arange(3),
-                           3 * faces.t2[:, None] + np.arange(3)], axis=1).reshape(-1)
-    vals = np.concatenate([faces.area[:, None] * vec1, -faces.area[:, None] * vec2],
+    lo = np.minimum(faces.t1, faces.t2)
+    hi = np.maximum(faces.t1, faces.t2)
+    swap = (faces.t1 > faces.t2)[:, None]
+    w1, w2 = faces.area[:, None] * vec1, -faces.area[:, None] * vec2
+    cols = np.concatenate([3 * lo[:, None] + np.arange(3),
+                           3 * hi[:, None] + np.arange(3)], axis=1).reshape(-1)
+    vals = np.concatenate([np.where(swap, w2, w1), np.where(swap, w1, w2)],
                           axis=1).reshape(-1)
     M = sp.csr_matrix((vals, cols, np.arange(0, 6 * nf + 1, 6)), shape=(nf, ncols))
-    M.has_sorted_indices = False
-    M.sort_indices()
+    M.has_sorted_indices = True
     return M
 
 
@@ -170,24 +174,29 @@ def curl_3d(faces: InteriorFaces, n_tets: int) -> sp.csr_matrix:
     the integral of the curl of the piecewise constant ``v`` over :math:`t_1 \cup t_2`.
 
     Row ``3 j + c`` is component ``c`` for interior face ``j``. :math:`C_3 G = 0`. Written
-    straight into CSR, rows interleaved (6 entries per row, two of them explicit zeros).
+    straight into CSR with sorted indices, rows interleaved: 4 entries per row (component
+    ``c`` of :math:`w \times n` does not involve :math:`w_c`; the structural zeros are not
+    stored, which makes the products with ``C_3`` a third cheaper).
     """
     n = faces.normal
     nf = len(faces)
-    # (w x n)_c = sum_d eps_{c d e} w_d n_e : the matrix [n]_x^T applied to w
-    cross = np.zeros((nf, 3, 3))
-    cross[:, 0, 1], cross[:, 0, 2] = n[:, 2], -n[:, 1]
-    cross[:, 1, 0], cross[:, 1, 2] = -n[:, 2], n[:, 0]
-    cross[:, 2, 0], cross[:, 2, 1] = n[:, 1], -n[:, 0]
-    ac = faces.area[:, None, None] * cross                   # (nf, 3 rows c, 3 columns d)
-    vals = np.concatenate([ac, -ac], axis=2).reshape(-1)     # [f, c, (t1 d | t2 d)]
-    cols = np.concatenate([3 * faces.t1[:, None] + np.arange(3),
-                           3 * faces.t2[:, None] + np.arange(3)], axis=1)
-    cols = np.broadcast_to(cols[:, None, :], (nf, 3, 6)).reshape(-1)
-    C = sp.csr_matrix((vals, cols, np.arange(0, 18 * nf + 1, 6)),
+    # (w x n)_c = sum_d eps_{c d e} w_d n_e: row c involves w_d for the two d != c
+    #   c = 0: w_1 n_2 - w_2 n_1;  c = 1: -w_0 n_2 + w_2 n_0;  c = 2: w_0 n_1 - w_1 n_0
+    coef = np.empty((nf, 3, 2))
+    coef[:, 0, 0], coef[:, 0, 1] = n[:, 2], -n[:, 1]
+    coef[:, 1, 0], coef[:, 1, 1] = -n[:, 2], n[:, 0]
+    coef[:, 2, 0], coef[:, 2, 1] = n[:, 1], -n[:, 0]
+    coef *= faces.area[:, None, None]
+    dd = np.array([[1, 2], [0, 2], [0, 1]])                  # the columns d of row c
+    lo = np.minimum(faces.t1, faces.t2)
+    hi = np.maximum(faces.t1, faces.t2)
+    sign = np.where(faces.t1 < faces.t2, 1.0, -1.0)[:, None, None]   # of the lower tet
+    vals = np.concatenate([sign * coef, -sign * coef], axis=2).reshape(-1)
+    cols = np.concatenate([3 * lo[:, None, None] + dd, 3 * hi[:, None, None] + dd],
+                          axis=2).reshape(-1)                # [f, c, (lo d | hi d)]
+    C = sp.csr_matrix((vals, cols, np.arange(0, 12 * nf + 1, 4)),
                       shape=(3 * nf, 3 * n_tets))
-    C.has_sorted_indices = False
-    C.sort_indices()
+    C.has_sorted_indices = True
     return C
 
 
