@@ -159,7 +159,8 @@ def triangle_normals(V, F, *, degenerate: str = "nan") -> np.ndarray:
     return n / norm
 
 
-def triangle_p1_gradients(V, F) -> np.ndarray:
+def triangle_p1_gradients(V, F, *, normals: np.ndarray | None = None,
+                          twice_areas: np.ndarray | None = None) -> np.ndarray:
     r"""Gradients of the barycentric coordinates (P1 hat functions) of the triangles,
     ``(m, 3, 3)``: ``[t, i]`` is :math:`\nabla\lambda_i` of corner ``F[t, i]`` in face ``t``.
 
@@ -168,13 +169,19 @@ def triangle_p1_gradients(V, F) -> np.ndarray:
     ``jk`` to vertex ``i`` divided by :math:`|h|^2` (tangent to the face, independent of the
     orientation). The three gradients sum to zero and
     :math:`\sum_i f(p_i) \nabla\lambda_i = \nabla f` for every linear ``f``. A zero-area face
-    gives NaN/inf rows (numpy warns).
+    gives NaN/inf rows (numpy warns). ``normals`` (unit, ``(m, 3)``) and ``twice_areas``
+    (``(m,)``), when the caller has them (:func:`triangle_double_normals`), are used instead
+    of a second cross product.
     """
     Vc, Fc = _mesh(V, F, "F", 3)
     p = [Vc[Fc[:, i]] for i in range(3)]                        # corners, gathered once
-    d = _cross(p[1] - p[0], p[2] - p[0])
-    twice_area = np.linalg.norm(d, axis=1, keepdims=True)       # 2 |t|
-    n = d / twice_area
+    if normals is None or twice_areas is None:
+        d = _cross(p[1] - p[0], p[2] - p[0])
+        twice_area = np.linalg.norm(d, axis=1, keepdims=True)   # 2 |t|
+        n = d / twice_area
+    else:
+        n = normals
+        twice_area = np.asarray(twice_areas, dtype=np.float64).reshape(-1, 1)
     out = np.empty((len(Fc), 3, 3))
     for i in range(3):
         j, k = (i + 1) % 3, (i + 2) % 3

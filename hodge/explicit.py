@@ -53,7 +53,14 @@ from dec import SimplicialComplex, TopologyError
 from dec import metric as dec_metric
 from dec._validate import as_field, as_index_array, as_points
 from dec.errors import SolverError
-from dec.geometry import TINY, VANISH_RTOL, power_of_two_unit, triangle_areas
+from dec.geometry import (
+    TINY,
+    VANISH_RTOL,
+    power_of_two_unit,
+    triangle_areas,
+    triangle_double_normals,
+    triangle_p1_gradients,
+)
 from dec.projection import (
     GRAM_RANK_TOL,
     ROW_CHUNK,
@@ -100,7 +107,8 @@ BASIS_PROBES = 4
 ORTHONORMAL_TOL = 1e-10
 
 
-def face_mass_weights(sc: SimplicialComplex, kind: str = "area") -> np.ndarray:
+def face_mass_weights(sc: SimplicialComplex, kind: str = "area",
+                      areas: np.ndarray | None = None) -> np.ndarray:
     r"""Per-face weights :math:`w_t` of the inner product :math:`\langle u, v\rangle =
     \sum_t w_t\, u_t \cdot v_t` of face-constant fields, from :mod:`dec.metric`.
 
@@ -113,12 +121,14 @@ def face_mass_weights(sc: SimplicialComplex, kind: str = "area") -> np.ndarray:
       lumped Galerkin) star gives back :math:`w_t = |t|` exactly; the circumcentric one
       weights faces by their share of the Voronoi areas.
 
-    Raises ``ValueError`` when a weight is not positive (e.g. circumcentric on a mesh with
-    negative Voronoi areas)."""
+    ``areas``: the face areas, when the caller has them. Raises ``ValueError`` when a weight
+    is not positive (e.g. circumcentric on a mesh with negative Voronoi areas)."""
     if kind not in INNER_PRODUCTS:
         raise ValueError(f"inner_product must be one of {', '.join(INNER_PRODUCTS)} or an "
                          f"array of positive face weights, got {kind!r}")
-    if sc.dim == 2 and sc.points is not None and sc.points.shape[1] == 3:
+    if areas is not None:
+        area = np.asarray(areas, dtype=np.float64)
+    elif sc.dim == 2 and sc.points is not None and sc.points.shape[1] == 3:
         # the cross-product formula of dec.metric.volumes (same bits) without its second
         # area pass and mean edge lengths for the degeneracy check (1.4 s at 1e6 faces):
         # zero areas are refused below, and by Decomposer before
@@ -354,7 +364,10 @@ class Decomposer(HodgeDecomposer):
         self.F = F_used
         self.F.setflags(write=False)
         self.complex = sc
-        areas = ops.face_areas(self._V, self.F)
+        # one cross product for the areas, the unit normals and the hat gradients
+        dn = triangle_double_normals(self._V, self.F)
+        twice = np.linalg.norm(dn, axis=1)         # the bits of triangle_p1_gradients
+        areas = 0.5 * twice
         # degenerate relative to the mesh's typical edge (a sliver among ordinary triangles),
         # not to the mean edge, which one far-flung vertex can make huge
         edge = np.linalg.norm(self._V[self.F[:, 1]] - self._V[self.F[:, 0]], axis=1)
@@ -366,9 +379,11 @@ class Decomposer(HodgeDecomposer):
                              f"{areas[bad[0]] * self.length_scale ** 2:.3e}; remove or repair "
                              "them")
         self.areas = areas if self.length_scale == 1.0 else areas * self.length_scale ** 2
+        dn /= twice[:, None]
+        self._unit_normals, self._twice_areas = dn, twice
         if isinstance(inner_product, str):
             # internal weights have the units of area in units of length_scale
-            self._weights = face_mass_weights(sc, inner_product)
+            self._weights = face_mass_weights(sc, inner_product, areas=areas)
             self._weight_scale = self.length_scale ** 2
             self.inner_product_name = inner_product
         else:
@@ -402,8 +417,10 @@ class Decomposer(HodgeDecomposer):
             # straight into CSR from per-face data (hodge.operators.assemble): 5.7 s of
             # sparse products and conversions at 1e6 faces before; JG_E and L_E only on
             # first use (timed as operators_edge) when div_free is a complement
+            g = triangle_p1_gradients(self._V, self.F, normals=self._unit_normals,
+                                      twice_areas=self._twice_areas)
             out = _Operators(ops.assemble(self.complex, self._V, self.F, self._weights,
-                                          edge=False))
+                                          edge=False, g=g))
             out.make_edge = lambda: self._edge_operators(out["C"])
             if self.div_free == "solve":
                 out["JG_E"]
@@ -769,7 +786,7 @@ class Decomposer(HodgeDecomposer):
     @cached_property
     def _face_normals(self) -> np.ndarray:
         """Unit normals of the (oriented) faces, computed once for every field."""
-        return ops.face_normals(self._V, self.F)
+        return self._unit_normals
 
     @cached_property
     def _boundary_directions(self) -> tuple[np.ndarray, np.ndarray]:

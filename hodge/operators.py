@@ -99,7 +99,8 @@ def curl(sc: SimplicialComplex, V: np.ndarray) -> sp.csr_matrix:
 
 
 def assemble(sc: SimplicialComplex, V: np.ndarray, F: np.ndarray,
-             weights: np.ndarray, edge: bool = True) -> dict[str, sp.csr_matrix]:
+             weights: np.ndarray, edge: bool = True,
+             g: np.ndarray | None = None) -> dict[str, sp.csr_matrix]:
     r"""Every operator of the explicit decomposition for face weights :math:`w_t` (the
     inner product :math:`M = \operatorname{diag}(w_t I_3)`), with the gradients of the hat
     functions computed once and no COO sorts:
@@ -115,11 +116,12 @@ def assemble(sc: SimplicialComplex, V: np.ndarray, F: np.ndarray,
     At 1e6 faces (2 cores, loaded): 1.2 s instead of 1.7 s for the products and conversions
     of before; the gradients are 0.6 s of it.
     ``edge=False`` leaves out ``JG_E`` and ``L_E`` (:func:`edge_operators` makes them), which
-    a decomposition whose divergence-free part is a complement needs only for ``g``.
+    a decomposition whose divergence-free part is a complement needs only for ``g``; ``g``:
+    the :func:`barycentric_gradients`, when already computed.
     """
     n = sc.n_simplices(0)
     w3 = np.repeat(np.asarray(weights, dtype=np.float64), 3)
-    G = gradient(V, F, n, g=barycentric_gradients(V, F))
+    G = gradient(V, F, n, g=barycentric_gradients(V, F) if g is None else g)
     C = curl(sc, V)
     D = G.T.tocsr()
     D.data *= w3[D.indices]
