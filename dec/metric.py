@@ -392,6 +392,8 @@ def _dual(g: _Metric, k: int, kind: str) -> np.ndarray:
 
     fact = math.factorial(n - k)
     dual = np.zeros(nk)
+    if n == 2 and kind == "circumcentric":
+        return _circumcentric_triangle_duals(g, k)
     if k == 0 and kind == "barycentric":
         # the n! flag simplices of a vertex in tau are n-simplices of the barycentric
         # subdivision, each of volume |tau| / (n+1)! exactly: |tau| / (n+1) per vertex
@@ -408,6 +410,40 @@ def _dual(g: _Metric, k: int, kind: str) -> np.ndarray:
         else:
             contrib = _volume_of([c(S) for S in chain])
         dual += np.bincount(faces(S0), weights=contrib, minlength=nk)
+    return dual
+
+
+def _circumcentric_triangle_duals(g: _Metric, k: int) -> np.ndarray:
+    r"""Circumcentric dual volumes of a triangle mesh (``n = 2``, ``k = 0, 1``) in closed form.
+
+    In triangle ``t`` the edge ``e`` opposite the angle :math:`\theta` has its midpoint at
+    signed distance :math:`h = \tfrac{|e|}{2}\cot\theta` from the circumcentre (positive when
+    the circumcentre is on the side of the opposite vertex), with
+    :math:`\cot\theta = u\cdot v / (2|t|)` for the two edge vectors ``u, v`` at the vertex.
+    The flags of :func:`dual_volumes` are then: ``[e, t]``, of signed length ``h``; ``[v, e, t]``,
+    the orthoscheme of legs ``|e|/2`` and ``h``, of signed area ``|e|^2 \cot\theta / 8``. Equal
+    to the flag sum with circumcentres and heights in exact arithmetic (rounding apart),
+    without solving for the circumcentres.
+    """
+    sc = g.sc
+    nk = sc.n_simplices(k)
+    faces = g.faces()
+    P = g.top_points()
+    twice_area = 2.0 * g.vol(2)
+    dual = np.zeros(nk)
+    for i in range(3):                         # the angle at local vertex i
+        j, l = (x for x in range(3) if x != i)
+        u = P[:, j, :] - P[:, i, :]
+        v = P[:, l, :] - P[:, i, :]
+        cot = np.einsum("md,md->m", u, v) / twice_area
+        e = P[:, l, :] - P[:, j, :]              # the edge opposite vertex i
+        sq = np.einsum("md,md->m", e, e)
+        if k == 1:
+            dual += np.bincount(faces((j, l)), weights=0.5 * np.sqrt(sq) * cot, minlength=nk)
+        else:
+            area = sq * cot / 8.0                 # one orthoscheme at each end of the edge
+            dual += np.bincount(faces((j,)), weights=area, minlength=nk)
+            dual += np.bincount(faces((l,)), weights=area, minlength=nk)
     return dual
 
 

@@ -96,14 +96,21 @@ def test_laplacians_match_dense_definitions_and_are_exactly_symmetric(name, kind
         except ValueError:                 # circumcentric star with a zero entry: refused
             assert kind == "circumcentric"
             continue
-        assert rel(L, dense_laplacian(V, sc, k, kind)) < 1e-13
+        # the down part divides by star_{k-1}: a dual cell that is small against its local
+        # size r (a nearly right angle under circumcentric) amplifies rounding by r/|dual|
+        # (measured up to 285 on sphere_hull), so the bound is 1e-15 * max(100, r/|dual|)
+        kappa = 1.0
+        if k > 0:
+            g = metric_module._Metric(sc)
+            kappa = float(np.max(g.ref(k - 1) / np.abs(g.dual(k - 1, kind))))
+        assert rel(L, dense_laplacian(V, sc, k, kind)) < 1e-15 * max(100.0, kappa)
         assert (L != L.T).nnz == 0 and L.has_sorted_indices
         up, down = laplacian_parts(sc, k, kind)
         assert (up != up.T).nnz == 0 and (down is None or (down != down.T).nnz == 0)
         assert rel(up + (down if down is not None else 0), L) < 1e-15
 
 
-@pytest.mark.parametrize("name", ["icosahedron", "kuhn_jittered"])
+@pytest.mark.parametrize("name", ["icosahedron", "sphere_hull", "torus", "kuhn_jittered"])
 @pytest.mark.parametrize("kind", ["barycentric", "circumcentric"])
 def test_dual_volumes_match_the_flag_definition(name, kind):
     V, T = MESHES[name]()
