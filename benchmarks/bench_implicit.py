@@ -129,8 +129,19 @@ def run_case(shape: str, target: float) -> dict:
         "orthogonality_2nd": out2.report["orthogonality_residual"],
         "reconstruction": rep["reconstruction_residual"],
         "kernel_remainder": rep["kernel_remainder"], "tangential": rep["tangential_residual"],
+        "harmonic_status": rep["harmonic_status"],
+        "rayleigh_count": _check_value(rep, "Rayleigh count"),
+        "rayleigh_h2": rep["rayleigh_h2"],
         "refinement_steps": rep["refinement_steps"], "backend": rep["backend"],
     }
+
+
+def _check_value(rep, prefix: str):
+    """The value of the certificate check whose name starts with ``prefix`` (None if absent)."""
+    for c in rep.certificate.checks:
+        if c.name.startswith(prefix):
+            return c.value
+    return None
 
 
 def run_reference(shape: str, target: float) -> dict:
@@ -278,7 +289,7 @@ def main(argv=None) -> int:
 
     head = (f"{'shape':<10}{'res':>5}{'tets':>8}{'band':>7}{'ops':>6}{'fgrad':>6}{'frot':>6}"
             f"{'harm':>7}{'1st':>6}{'2nd':>6}{'total':>7}{'MB':>6}{'kerH2':>6}{'2g':>3}"
-            f"{'gap':>6}{'ortho':>9}")
+            f"{'gap':>6}{'ortho':>9}{'cert':>6}")
     print(head)
     print("-" * len(head))
     for r in rows:
@@ -288,7 +299,7 @@ def main(argv=None) -> int:
               f"{r['harmonic_space_s']:>7.2f}{r['first_field_s']:>6.2f}"
               f"{r['second_field_s']:>6.2f}{r['total_s']:>7.2f}{r['peak_MB']:>6.0f}"
               f"{r['ker_H2_dim']:>6}{r['harmonic_dim']:>3}{r['spectral_gap']:>6.2f}"
-              f"{r['orthogonality']:>9.1e}")
+              f"{r['orthogonality']:>9.1e}{r['harmonic_status']:>6}")
     if any(r["shift"] for r in rows):
         print("* box shifted by a fraction of a cell (the default box gives no passing band)")
     print(f"backend: {rows[0]['backend'] if rows else '-'}; total = band + ops + fgrad + frot "
@@ -324,10 +335,12 @@ def main(argv=None) -> int:
         n_fit = sum(1 for x in wf if x["target"] >= 1e4)
         slope = fits["wireframe"]["total_s"][1]
         ok = (r["total_s"] < 60 and r["peak_MB"] < 8192 and n_fit >= 4
-              and slope is not None and slope <= 1.2)
+              and slope is not None and slope <= 1.2 and r["harmonic_status"] == "PASS")
         print(f"target (wireframe 1e6 tets, < 60 s, < 8 GB, total <= n^1.2 fitted over >= 4 "
-              f"sizes >= 1e4): {r['tets']} tets, {r['total_s']:.1f} s, {r['peak_MB']:.0f} MB, "
-              f"n^{_fmt_slope(slope)} over {n_fit} sizes: {'met' if ok else 'NOT met'}")
+              f"sizes >= 1e4, certificate PASS): {r['tets']} tets, {r['total_s']:.1f} s, "
+              f"{r['peak_MB']:.0f} MB, n^{_fmt_slope(slope)} over {n_fit} sizes, certificate "
+              f"{r['harmonic_status']} (Rayleigh count {r['rayleigh_count']} of dim ker H2 = "
+              f"{r['ker_H2_dim']}): {'met' if ok else 'NOT met'}")
     if args.demo:
         print(f"hodge demo (default torus band and the explicit torus, wall time of the "
               f"command): {_demo_seconds():.2f} s (target < 3 s)")

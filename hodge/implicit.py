@@ -32,7 +32,7 @@ How it is made sparse (never forming :math:`\Lambda_V`, :math:`\Lambda_F`, ``R``
   :math:`L_F = C_\phi M_T^{-1} C_\phi^T` (kernel :math:`\ker C_\phi^T`).
 * Both singular systems are solved by :class:`dec.solvers.PSDSolver` (a shifted factor plus
   iterative refinement that converges to the solution of least diagonally weighted norm: the
-  shift changes no output).
+  shift, :data:`RANGE_SHIFT`, changes no output).
 * **Harmonic.** With the two images above, :math:`\ker H_2` is the tangential fields with
   :math:`G_\phi^T M_T h = 0` and :math:`C_\phi h = 0`, and
   :math:`P_H = I - P_{normal} - P_{grad} - P_{rot}` is the exact :math:`M_T`-orthogonal
@@ -158,6 +158,33 @@ def _sample_increment(m: int) -> int:
     first batch of 18), so small steps waste fewer solves than doubling (18 -> 26 -> 34
     columns instead of 18 -> 36, and 42 instead of 72 should d reach 36)."""
     return max(SAMPLE_STEP, m // 4)
+
+
+def _combine(blocks: list, W: np.ndarray, step: int = 1 << 16) -> np.ndarray:
+    """``hstack(blocks) @ W`` by blocks of rows (one GEMM per row block, no full-size
+    concatenation)."""
+    out = np.empty((blocks[0].shape[0], W.shape[1]))
+    for r0 in range(0, len(out), step):
+        rows = np.hstack([B[r0:r0 + step] for B in blocks]) if len(blocks) > 1 else \
+            blocks[0][r0:r0 + step]
+        np.matmul(rows, W, out=out[r0:r0 + step])
+    return out
+
+
+class _KernelData(dict):
+    """The Rayleigh-Ritz data of ker H2 (a dict); ``"Q"``, the M-orthonormal basis of
+    the whole kernel, is made by ``make_basis`` on first access (the decomposition never
+    needs it)."""
+
+    def __init__(self, data: dict, make_basis) -> None:
+        super().__init__(data)
+        self._make_basis = make_basis
+
+    def __missing__(self, key):
+        if key != "Q":
+            raise KeyError(key)
+        self["Q"] = Q = self._make_basis()
+        return Q
 
 
 def _check_crossing_band(band, surface_components: int) -> int:
@@ -457,19 +484,75 @@ class ImplicitDecomposer(HodgeDecomposer):
     # ---------------------------------------------------------------- harmonic space
     @cached_property
     def _kernel(self) -> dict:
-        r"""Orthonormal basis of ker H2 (dimension d) and the Rayleigh-Ritz data of L_H.
+        r"""Rayleigh-Ritz of :math:`L_H` on all of ker H2 (dimension d) and the 2g harmonic
+        fields; the M-orthonormal basis ``Q`` of ker H2 is formed only when asked for.
 
-        Random fields ``Z`` are projected by :meth:`_sample_kernel`, in rounds (the first of
-        ``samples`` columns, then growing by :func:`_sample_increment` while the rank ``d``
-        equals their number, then topped up to ``d +`` :data:`SAMPLE_MARGIN`; at most
-        ``max_samples``). Everything tall is kept
-        in the scaled coordinates :math:`Y = M^{1/2} P_H Z`, so that the Gram matrix
-        :math:`Y^T Y` is grown block by block with GEMMs and no weighted copies; the
-        M-orthonormal basis is :math:`Q = M^{-1/2} Y C` with ``C`` from the eigenvectors of
-        the Gram matrix and one Cholesky re-orthonormalisation. :math:`Q^T L_H Q` is formed
-        from the factors of :math:`L_H = D^T M_V^{-1} D + C_3^T M_{F^i}^{-1} C_3`
-        (:math:`D = G^T M_T`): two sparse products with ``Q``, no assembled ``L_H``."""
+        Random fields are projected onto ker H2 by :meth:`_sample_span`. With ``Y`` the
+        samples in the scaled coordinates :math:`M^{1/2} P_H Z` and ``C`` (``m x d``) from
+        the eigenvectors of their Gram matrix (then a Cholesky orthonormalisation),
+        :math:`Q = M^{-1/2} Y C`. Nothing tall is formed from ``Q``: the Rayleigh-Ritz
+        matrices are :math:`C^T (X^T L_H X) C` and :math:`C^T (X^T M_T X) C` with
+        :math:`X = M^{-1/2} Y` the samples themselves (:meth:`_rayleigh_matrices` over their
+        blocks), and the harmonic fields are ``X`` times the ``m x 2g`` coefficients of the
+        selected modes. At 1e6 tets forming ``Q`` (3e6 x 54) cost 5 s and 1.3 GB; the
+        products with the 65 sample columns instead of 54 cost less than that. ``Q``
+        (``kern["Q"]``, for tests and callers that want the whole kernel) is made on first
+        access from the same samples, drawn again (same seed, same rounds)."""
         t = time.perf_counter()
+        blocks, gram, s, V_, d = self._sample_span()
+        k = len(self.T)
+        two_g = 2 * self.genus
+        sw = np.sqrt(self.M)
+        if d:
+            # C from the eigenvectors, orthonormalised by the Cholesky factor of
+            # C^T (Y^T Y) C (the d x d Gram matrix of Y C, from the exact Gram matrix of the
+            # samples): Q = X C is M-orthonormal to about 1e-12 (the eigenvectors' error),
+            # which moves the Ritz values by as little relative to themselves; the core
+            # M-orthonormalises the harmonic basis it is handed (2g columns)
+            C = V_[:, :d] / s[:d]
+            R = np.linalg.cholesky(C.T @ gram @ C)
+            C = C @ sla.solve_triangular(R, np.eye(d), lower=True).T
+            SL, SM = self._rayleigh_matrices(blocks, scale=sw)
+            QLQ, MQ = C.T @ SL @ C, C.T @ SM @ C
+            QLQ, MQ = 0.5 * (QLQ + QLQ.T), 0.5 * (MQ + MQ.T)
+        else:
+            C = np.zeros((gram.shape[0], 0))
+            QLQ = MQ = np.zeros((0, 0))
+        evals, evecs = np.linalg.eigh(QLQ)
+        LQ_diag = np.diag(QLQ).copy()
+        H = None
+        if two_g <= d:
+            # the harmonic fields: the 2g lowest Ritz vectors (Rayleigh), or the report's 2g
+            # columns of Q with the lowest h^T L_H h, as coefficients of the samples
+            cols = evecs[:, :two_g] if self.harmonic_method == "rayleigh" else \
+                np.eye(d)[:, np.argsort(LQ_diag)[:two_g]]
+            H = _combine(blocks, C @ cols) / sw[:, None]
+        del blocks
+        # Rayleigh quotients against the tet volumes, scaled by h^2 (the certificate's count)
+        if d:
+            rho = sla.eigh(QLQ, MQ, eigvals_only=True)
+            rho = rho * float(self.band.spacing) ** 2
+        else:
+            rho = np.zeros(0)
+        self.timings["harmonic_space"] = time.perf_counter() - t
+
+        def basis() -> np.ndarray:
+            return _combine(self._sample_span()[0], C) / sw[:, None] if d else \
+                np.zeros((3 * k, 0))
+
+        return _KernelData({"dim": d, "evals": evals, "evecs": evecs, "rho": rho,
+                            "sv_gap": float(s[d] / s[d - 1]) if 0 < d < len(s) else 0.0,
+                            "LQ_diag": LQ_diag, "H": H, "C": C}, basis)
+
+    def _sample_span(self):
+        r"""Random fields ``Z`` projected onto ker H2 by :meth:`_sample_kernel`, in rounds
+        (the first of ``samples`` columns, then growing by :func:`_sample_increment` while
+        the rank ``d`` equals their number, then topped up to ``d +`` :data:`SAMPLE_MARGIN`;
+        at most ``max_samples``). Everything tall is kept in the scaled coordinates
+        :math:`Y = M^{1/2} P_H Z`, so that the Gram matrix :math:`Y^T Y` is grown block by
+        block with GEMMs and no weighted copies. Returns the blocks of ``Y`` (one per
+        round), the Gram matrix, its singular values ``s`` (descending) and eigenvectors,
+        and ``d``."""
         k = len(self.T)
         m = self.samples or 2 * self.genus + EXTRA_SAMPLES
         rng = np.random.default_rng(self.seed)
@@ -478,8 +561,6 @@ class ImplicitDecomposer(HodgeDecomposer):
         gram = np.zeros((0, 0))                           # Y^T Y, grown block by block
         have, input_norm = 0, 0.0
         while True:
-            # uniform entries: any continuous distribution spans ker H2 with probability 1,
-            # and these are 3x cheaper to draw than normal ones (1e8 of them at 1e6 tets)
             # uniform entries: any continuous distribution spans ker H2 with probability 1,
             # and these are 3x cheaper to draw than normal ones (1e8 of them at 1e6 tets)
             Z = rng.random((3 * k, m - have))
@@ -518,71 +599,51 @@ class ImplicitDecomposer(HodgeDecomposer):
             raise TopologyError(
                 f"ker H2 has dimension >= {m}: too large to span by sampling; use a thinner "
                 "band (the crossing tets, tet_band's default) ")
+        return blocks, gram, s, V_, d
 
-        if d:
-            # Q = M^(-1/2) Y C: C from the eigenvectors, then orthonormalised by the Cholesky
-            # factor of C^T (Y^T Y) C (the d x d Gram matrix of Y C, from the exact Gram
-            # matrix of the samples: no pass over the tall blocks). Q is M-orthonormal to
-            # about 1e-12 (the eigenvectors' error), which moves the Ritz values below by
-            # as little relative to themselves; the core M-orthonormalises the harmonic
-            # basis it is handed (2g columns). A second, exact orthonormalisation of Q
-            # itself (Q^T Q and a triangular solve over the tall matrix) cost 4 s at 1e6
-            # tets and changed nothing measurable.
-            C = V_[:, :d] / s[:d]
-            R = np.linalg.cholesky(C.T @ gram @ C)
-            C = C @ sla.solve_triangular(R, np.eye(d), lower=True).T
-            # Q = sum over the rounds Y_b C_b / sqrt(M), by blocks of rows (no second
-            # full-size array: at 1e6 tets with d = 54 one is 1.3 GB)
-            Q = np.empty((3 * k, d))
-            Cb = np.split(C, np.cumsum([B.shape[1] for B in blocks])[:-1])
-            step = 1 << 16
-            for r0 in range(0, 3 * k, step):
-                out = Q[r0:r0 + step]
-                np.matmul(blocks[0][r0:r0 + step], Cb[0], out=out)
-                for B, Ci in zip(blocks[1:], Cb[1:], strict=True):
-                    out += B[r0:r0 + step] @ Ci
-                out /= sw[r0:r0 + step, None]
-            del blocks
-            QLQ, MQ = self._rayleigh_matrices(Q)
-        else:
-            del blocks
-            Q, QLQ = np.zeros((3 * k, 0)), np.zeros((0, 0))
-        evals, evecs = np.linalg.eigh(QLQ)
-        # Rayleigh quotients against the tet volumes, scaled by h^2 (the certificate's count)
-        if d:
-            rho = sla.eigh(QLQ, 0.5 * (MQ + MQ.T), eigvals_only=True)
-            rho = rho * float(self.band.spacing) ** 2
-        else:
-            rho = np.zeros(0)
-        self.timings["harmonic_space"] = time.perf_counter() - t
-        return {"Q": Q, "dim": d, "evals": evals, "evecs": evecs, "rho": rho,
-                "sv_gap": float(s[d] / s[d - 1]) if 0 < d < len(s) else 0.0,
-                "LQ_diag": np.diag(QLQ).copy()}
-
-    def _rayleigh_matrices(self, Q: np.ndarray, rows: int = 1 << 18):
+    def _rayleigh_matrices(self, Q, rows: int = 1 << 18, scale: np.ndarray | None = None):
         r""":math:`Q^T L_H Q` and :math:`Q^T M_T Q` from the factors of
         :math:`L_H = D^T M_V^{-1} D + C_3^T M_{F^i}^{-1} C_3` (:math:`D = G^T M_T`), the
         tall products taken over blocks of ``rows`` rows (at 1e6 tets :math:`C_3 Q` alone
-        is 6e6 x d: 2.6 GB for d = 54)."""
+        is 4e6 x d nonzeros' worth for d = 54). ``Q`` is an array or a list of column
+        blocks (taken side by side); ``scale``: divide its rows by these first (the samples
+        are kept as :math:`M^{1/2} X`)."""
+        blocks = [Q] if isinstance(Q, np.ndarray) else list(Q)
+        n = blocks[0].shape[0]
+        inv = None if scale is None else 1.0 / np.asarray(scale, dtype=np.float64)
+
+        def row_block(s0, s1):
+            X = np.hstack([B[s0:s1] for B in blocks]) if len(blocks) > 1 else \
+                np.array(blocks[0][s0:s1])
+            if inv is not None:
+                X *= inv[s0:s1, None]
+            return X
+
         # every Gram sum is written B^T B of one weighted block (numpy then calls the
-        # symmetric rank-k update, half the flops of a general product: 2.5 s at 1e6 tets)
+        # symmetric rank-k update: 4x faster than the general product here)
         sMT = np.sqrt(self.mass["M_T"])
-        d = Q.shape[1]
+        d = sum(B.shape[1] for B in blocks)
         MQ = np.zeros((d, d))
         DQ = np.zeros((self.G.shape[1], d))
-        for s in range(0, len(Q), rows):
-            blk = sMT[s:s + rows, None] * Q[s:s + rows]
+        for s0 in range(0, n, rows):
+            blk = row_block(s0, s0 + rows)
+            blk *= sMT[s0:s0 + rows, None]
             MQ += blk.T @ blk
-            blk *= sMT[s:s + rows, None]
-            DQ += self.G[s:s + rows].T @ blk              # D Q, D = G^T M_T
+            blk *= sMT[s0:s0 + rows, None]
+            DQ += self.G[s0:s0 + rows].T @ blk            # D Q, D = G^T M_T
         del blk
         DQ /= np.sqrt(self.mass["M_V"])[:, None]
         QLQ = DQ.T @ DQ
         del DQ
+        C3 = self.C_3
+        if inv is not None:                                # C_3 diag(1 / scale)
+            C3 = C3.copy()
+            C3.data *= inv[C3.indices]
         swF = np.repeat(1.0 / np.sqrt(self.mass["M_Fi"]), 3)
-        for s in range(0, self.C_3.shape[0], rows):
-            X = self.C_3[s:s + rows] @ Q
-            X *= swF[s:s + rows, None]
+        for s0 in range(0, C3.shape[0], rows):
+            part = C3[s0:s0 + rows]
+            X = np.hstack([part @ B for B in blocks]) if len(blocks) > 1 else part @ blocks[0]
+            X *= swF[s0:s0 + rows, None]
             QLQ += X.T @ X
         return 0.5 * (QLQ + QLQ.T), 0.5 * (MQ + MQ.T)
 
@@ -641,10 +702,9 @@ class ImplicitDecomposer(HodgeDecomposer):
         if kern["dim"] < two_g:
             raise TopologyError(f"ker H2 has dimension {kern['dim']} < 2g = {two_g}: the "
                                 "band cannot carry the harmonic fields of S0")
-        Q = kern["Q"]
-        if self.harmonic_method == "rayleigh":
-            return Q @ kern["evecs"][:, :two_g]
-        return Q[:, np.argsort(kern["LQ_diag"])[:two_g]]     # the report's column selection
+        # made with the kernel (_kernel): the 2g lowest Ritz vectors of L_H, or with
+        # harmonic="report" the report's 2g columns of Q with the lowest h^T L_H h
+        return kern["H"]
 
     def _cross_check(self, H: np.ndarray) -> Check:
         """Principal cosines of the harmonic space restricted to M0 against the explicit

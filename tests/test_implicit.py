@@ -557,3 +557,49 @@ def test_rayleigh_matrices_match_the_assembled_L_H(default):
         assert np.abs(A - L).max() <= 1e-12 * np.abs(L).max()
         assert np.abs(B - MQ).max() <= 1e-12 * np.abs(MQ).max()
     assert np.allclose(np.diag(L), dcp._kernel["LQ_diag"], rtol=1e-12)
+
+
+def test_range_shift_changes_no_output(default, monkeypatch):
+    """The range factors are shifted by RANGE_SHIFT = 1e-12 (one refinement step fewer per
+    L_F solve than PSDSolver's default 1e-10): the refinement converges to the same
+    solution, so the parts, ker H2, the harmonic space and the Rayleigh quotients do not
+    depend on it. Measured on the torus and genus-2 default bands: parts within 1e-13 of
+    max |v|, 1 - cos < 1e-14."""
+    from hodge import implicit as implicit_module
+
+    assert implicit_module.RANGE_SHIFT == 1e-12
+    monkeypatch.setattr(implicit_module, "RANGE_SHIFT", 1e-10)
+    other = ImplicitDecomposer(default.band)
+    res = other.decompose(default.v)
+    top = np.abs(default.v).max()
+    for part in ("normal", "curl_free", "div_free", "harmonic"):
+        assert np.abs(getattr(res, part) - getattr(default.res, part)).max() <= 1e-10 * top
+    assert other._kernel["dim"] == default.dcp._kernel["dim"]
+    c = cosines(columns(default.dcp.harmonic_basis()), columns(other.harmonic_basis()),
+                default.MT)
+    assert len(c) == 2 * default.dcp.genus and 1 - c.min() < 1e-12
+    rq = np.asarray(res.report["rayleigh_quotients"])
+    assert np.allclose(rq, default.res.report["rayleigh_quotients"], rtol=1e-9)
+    # and the default is what makes the divergence-free solves one step shorter
+    assert default.res.report["refinement_steps"]["rot"] < \
+        res.report["refinement_steps"]["rot"]
+
+
+def test_rayleigh_count_is_measured_over_all_of_ker_H2(default, monkeypatch):
+    """The Rayleigh count is the number of the d = dim ker H2 Ritz values (all of them, not
+    the 2g kept) below the threshold, so it can come out as any number from 0 to d: a
+    threshold between the k-th and (k+1)-th measured value gives k, and the certificate
+    FAILs for every k != 2g."""
+    from hodge import implicit as implicit_module
+
+    rho = np.sort(default.dcp._kernel["rho"])
+    d, two_g = default.dcp._kernel["dim"], 2 * default.dcp.genus
+    assert len(rho) == d > two_g
+    assert rho[two_g - 1] < implicit_module.RAYLEIGH_THRESHOLD < rho[two_g]
+    for k in (two_g - 1, two_g + 1, d):
+        thr = 0.5 * (rho[k - 1] + rho[k]) if k < d else 2 * rho[-1]
+        monkeypatch.setattr(implicit_module, "RAYLEIGH_THRESHOLD", thr)
+        dcp = ImplicitDecomposer(default.band, cross_check=False)
+        check = next(c for c in dcp.certificate.checks if c.name.startswith("Rayleigh"))
+        assert check.value == k and not check.passed
+        assert not dcp.certificate.passed
