@@ -193,14 +193,18 @@ def _print_decomposition(title: str, res) -> bool:
     rows = {
         "V / E / F": f"{d['vertices']} / {d['edges']} / {d['faces']}",
         "components": d["components"],
-        "Betti numbers (gudhi, Z/2)": d["betti"],
+        f"Betti numbers ({d.get('betti_source', 'gudhi')}, Z/2)": d["betti"],
         "genus (per component)": f"{d['genus']} {d['component_genera']}",
     }
     checks = {"harmonic residual (off span)": f"{d['harmonic_residual']:.2e}"}
+    if "complement_residual" in d:
+        checks["complement residual (div of the div-free part)"] = \
+            f"{d['complement_residual']:.2e}"
     if d["boundary_loops"]:
         rows["boundary loops (per component)"] = (f"{d['boundary_loops']} "
                                                   f"{d['component_boundary_loops']}")
-        rows["b1 / relative b1 (gudhi)"] = f"{d['b1']} / {d['relative_b1']}"
+        rows[f"b1 / relative b1 ({d.get('betti_source', 'gudhi')})"] = \
+            f"{d['b1']} / {d['relative_b1']}"
         rows["boundary condition"] = d["boundary"]
         checks["boundary residual (harmonic part)"] = f"{d['boundary_residual']:.2e}"
     return _print_result(title, res.report, rows, checks)
