@@ -198,13 +198,47 @@ def laplacian(sc: SimplicialComplex, k: int, kind: StarKind = "barycentric", *,
 
 
 def _sum(g: _Metric, k: int, kind: str) -> sp.csr_matrix:
-    # the parts from the cache if laplacian_parts made them, else made and dropped (not kept
-    # twice: up + down is the matrix kept)
+    if kind != "galerkin" and 0 < k < g.n:
+        return _fused(g, k, kind)
+    # one part only (k = 0: up, k = n: down), exactly as laplacian_parts makes it, from the
+    # cache if laplacian_parts made it
     up, down = g.memo.get(("laplacian_parts", k, kind)) or _assemble(g, k, kind, sort=False)
-    if down is None:
-        up = up.copy()
-        up.sort_indices()
-        return up
+    if down is None or up.nnz == 0:
+        out = (up if down is None else down).copy()
+        out.sort_indices()
+        return out
     L = (up + down).tocsr()
+    L.sort_indices()
+    return L
+
+
+def _fused(g: _Metric, k: int, kind: str) -> sp.csr_matrix:
+    r"""``L_k`` (``0 < k < n``) for a diagonal star as one sparse product :math:`X \Sigma X^T`.
+
+    :math:`X = [\,\partial_{k+1} |S_{k+1}|^{1/2} \;|\; S_k \partial_k^T |S_{k-1}^{-1}|^{1/2}\,]`
+    (one row per k-simplex, one column per (k+1)- and per (k-1)-simplex) and
+    :math:`\Sigma` the signs of the two stars, so that
+    :math:`X \Sigma X^T = \partial_{k+1} S_{k+1} \partial_{k+1}^T
+    + S_k \partial_k^T S_{k-1}^{-1} \partial_k S_k` = up + down. Entry ``(i, j)`` sums
+    :math:`X_{im} (\sigma_m X_{jm})` over the common columns in increasing order, and
+    :math:`a (\sigma b) = b (\sigma a)` exactly for :math:`\sigma = \pm 1`: the result is
+    exactly symmetric, equal to up + down to rounding, with one product and no addition of
+    two large matrices.
+    """
+    sc = g.sc
+    s_up = g.star_values(k + 1, kind)
+    up = sc.boundary(k + 1).copy()                     # (n_k, n_{k+1})
+    up.data *= np.sqrt(np.abs(s_up))[up.indices]
+    s = g.star_values(k, kind)
+    w = g.star_inverse_values(k - 1, kind)
+    down = sc.boundary(k).T.tocsr()                    # (n_k, n_{k-1})
+    down.data *= np.sqrt(np.abs(w))[down.indices]
+    down.data *= np.repeat(s, np.diff(down.indptr))
+    X = sp.hstack([up, down], format="csr")
+    X.sort_indices()
+    sigma = np.concatenate([np.sign(s_up), np.sign(w)])
+    Y = X.copy()
+    Y.data *= sigma[Y.indices]
+    L = (X @ Y.T.tocsr()).tocsr()
     L.sort_indices()
     return L

@@ -669,6 +669,14 @@ def dual_volumes(sc: SimplicialComplex, k: int, kind: DualKind = "barycentric", 
     For ``k = n`` the dual cell is a point and every entry is 1. Summed over the vertices
     (``k = 0``) both kinds give the total n-volume of the complex.
 
+    Two sums are evaluated in closed form, equal to the flag sum in exact arithmetic: the
+    barycentric vertex duals (each of the ``n!`` flag simplices of a vertex in :math:`\tau`
+    has volume :math:`|\tau|/(n+1)!`, so a vertex gets :math:`|\tau|/(n+1)` from each top
+    simplex), and the circumcentric duals of triangle meshes (the height from an edge's
+    midpoint to the circumcentre is :math:`\tfrac{|e|}{2}\cot\theta`, :math:`\theta` the
+    opposite angle; the cotangent formula). Results are cached on the complex (see the
+    module notes) and returned as copies.
+
     Parameters
     ----------
     sc : SimplicialComplex
