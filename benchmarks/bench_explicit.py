@@ -221,7 +221,7 @@ def main() -> None:
         print("\nAMG backend (benchmarks/bench_amg.py; agreement with the direct parts where "
               "both run):", flush=True)
         subprocess.run([sys.executable, os.path.join(here, "bench_amg.py"), "--faces", *faces,
-                        "--direct-max", "1e6", "--memory-limit", "16"], check=False)
+                        "--direct-max", "1e6", "--memory-limit", "22"], check=False)
 
 
 if __name__ == "__main__":
