@@ -171,6 +171,8 @@ def decompose_stack(args, V, F, stack, *, mesh_label: str, field_label: str) -> 
               "div_free": "solve" if args.out else getattr(args, "div_free", "complement")}
     if getattr(args, "solver", "direct") != "direct":
         kwargs["backend"] = args.solver
+    # --out is checked before a Dask cluster is started (a refused --out left it running)
+    out = _out_dir(args.out, "decompose", args.mesh, args.field) if args.out else None
     t0 = time.perf_counter()
     t_setup = None                   # on Dask the setup runs on the workers, with the fields
     if scheduler:
@@ -193,7 +195,6 @@ def decompose_stack(args, V, F, stack, *, mesh_label: str, field_label: str) -> 
                f"{dcp.many_chunk_size(chunk)} fields)")
         results = dcp.decompose_many(iter(stack), chunk_size=chunk)
     writer = None
-    out = _out_dir(args.out, "decompose", args.mesh, args.field) if args.out else None
     bar = _progress(n, sys.stderr.isatty() and not (getattr(args, "quiet", False)
                                                     or args.json))
     rows, first = [], None
