@@ -908,10 +908,12 @@ class HodgeDecomposer:
         results. Keep in mind that each
         result holds its parts (a returned list of ``n`` results holds ``n`` of them); for
         long runs pass an iterator (``iter(stack)``) and keep what you need of each result.
-        The parts of the results of one chunk are columns of one block per part (views,
-        strided for chunks of more than one field, not copies): an array kept from one
-        result keeps that block, i.e. the same part of the chunk's other fields, alive;
-        ``np.ascontiguousarray`` it if that matters.
+        The core hands each result the columns of one block per part (views, strided for
+        chunks of more than one field); a variant whose parts have another shape copies them
+        (the explicit decomposer's ``(m, 3)`` parts of a chunk of more than one field are
+        copies, since a strided column cannot be reshaped in place). Where a result's array is
+        a view, keeping it keeps that block, i.e. the same part of the chunk's other fields,
+        alive; ``np.ascontiguousarray`` it if that matters.
 
         Raises ``ValueError`` (naming the field) for a field the variant refuses, and for a
         single field passed where a stack is expected.
