@@ -1129,11 +1129,12 @@ class SimplicialComplex:
         inner = np.nonzero(cc == 2)[0]
         p = Bn.indptr[inner]
         t1, t2 = Bn.indices[p], Bn.indices[p + 1]
-        r = -Bn.data[p] * Bn.data[p + 1]          # s2 = r * s1 for consistency
-        same = r > 0
-        # doubled graph: node t is "t with sign +", node t + m is "t with sign -"
-        a = np.concatenate([t1[same], t1[same] + m, t1[~same], t1[~same] + m])
-        b = np.concatenate([t2[same], t2[same] + m, t2[~same] + m, t2[~same]])
+        # s2 = r * s1 for consistency, r = -(induced sign in t1) * (induced sign in t2)
+        # doubled graph: node t is "t with sign +", node t + m is "t with sign -"; r = +1 joins
+        # (t1+, t2+) and (t1-, t2-), r = -1 joins (t1+, t2-) and (t1-, t2+)
+        flip = np.where(Bn.data[p] * Bn.data[p + 1] > 0, m, 0)     # r = -1
+        a = np.concatenate([t1, t1 + m])
+        b = np.concatenate([t2 + flip, t2 + (m - flip)])
         G = sp.csr_matrix((np.ones(len(a), dtype=np.int8), (a, b)), shape=(2 * m, 2 * m))
         ncomp2, lab2 = csgraph.connected_components(G, directed=False)
         clash = np.nonzero(lab2[:m] == lab2[m:])[0]
