@@ -92,6 +92,7 @@ def _fields(k: int):
 def run_case(shape: str, target: float) -> dict:
     from hodge.implicit import ImplicitDecomposer
 
+    cpu0 = time.process_time()
     band, res, shift, band_s = _band(shape, target)
     v1, v2 = _fields(len(band.T))
     stages = {}
@@ -109,6 +110,7 @@ def run_case(shape: str, target: float) -> dict:
     t = time.perf_counter()
     out = dcp.decompose(v1)
     first_s = time.perf_counter() - t
+    cpu_s = time.process_time() - cpu0                  # of what total_s times
     t = time.perf_counter()
     out2 = dcp.decompose(v2)
     second_s = time.perf_counter() - t
@@ -120,7 +122,7 @@ def run_case(shape: str, target: float) -> dict:
         "band_s": band_s, "band_timings": dict(band.timings), **{f"{k}_s": v for k, v in
                                                                    stages.items()},
         "first_field_s": first_s, "solve_s": rep["timings"]["solve"], "second_field_s": second_s,
-        "decomposition_s": decomp, "total_s": band_s + decomp,
+        "decomposition_s": decomp, "total_s": band_s + decomp, "cpu_s": cpu_s,
         "peak_MB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
         "genus": rep["genus"], "ker_H2_dim": rep["ker_H2_dim"],
         "harmonic_dim": rep["harmonic_dim"], "spectral_gap": rep["spectral_gap"],
@@ -288,7 +290,7 @@ def main(argv=None) -> int:
         return 0
 
     head = (f"{'shape':<10}{'res':>5}{'tets':>8}{'band':>7}{'ops':>6}{'fgrad':>6}{'frot':>6}"
-            f"{'harm':>7}{'1st':>6}{'2nd':>6}{'total':>7}{'MB':>6}{'kerH2':>6}{'2g':>3}"
+            f"{'harm':>7}{'1st':>6}{'2nd':>6}{'total':>7}{'cpu':>7}{'MB':>6}{'kerH2':>6}{'2g':>3}"
             f"{'gap':>6}{'ortho':>9}{'cert':>6}")
     print(head)
     print("-" * len(head))
@@ -297,13 +299,15 @@ def main(argv=None) -> int:
         print(f"{r['shape']:<10}{res:>5}{r['tets']:>8}{r['band_s']:>7.2f}"
               f"{r['operators_s']:>6.2f}{r['factor_grad_s']:>6.2f}{r['factor_rot_s']:>6.2f}"
               f"{r['harmonic_space_s']:>7.2f}{r['first_field_s']:>6.2f}"
-              f"{r['second_field_s']:>6.2f}{r['total_s']:>7.2f}{r['peak_MB']:>6.0f}"
+              f"{r['second_field_s']:>6.2f}{r['total_s']:>7.2f}{r['cpu_s']:>7.2f}"
+              f"{r['peak_MB']:>6.0f}"
               f"{r['ker_H2_dim']:>6}{r['harmonic_dim']:>3}{r['spectral_gap']:>6.2f}"
               f"{r['orthogonality']:>9.1e}{r['harmonic_status']:>6}")
     if any(r["shift"] for r in rows):
         print("* box shifted by a fraction of a cell (the default box gives no passing band)")
     print(f"backend: {rows[0]['backend'] if rows else '-'}; total = band + ops + fgrad + frot "
-          "+ harm + 1st; 2nd: one further field")
+          "+ harm + 1st (wall seconds); cpu: CPU seconds of the same (all threads; below the "
+          "wall time when other processes take the cores); 2nd: one further field")
     if refs:
         print()
         head = (f"{'dense ref':<10}{'tets':>8}{'dense s':>9}{'sparse s':>9}{'ratio':>8}"

@@ -325,9 +325,8 @@ class ImplicitDecomposer(HodgeDecomposer):
         self.faces = iop.interior_faces(sc, V)
         self.mass = iop.masses(V, T, self.faces)
         self.G = iop.gradient_3d(V, T, len(V), gradients=grads)
+        self.G_phi = iop.projected_gradient(V, T, len(V), self.normals, gradients=grads)
         del grads
-        self.Pi = iop.projector(self.normals)
-        self.G_phi = (self.Pi @ self.G).tocsr()
         self.C_phi, self.tau = iop.tangential_curl(self.faces, V, values, k)
         self.C_3 = iop.curl_3d(self.faces, k)
         self.perp = iop.normal_operator(self.normals)
@@ -380,6 +379,12 @@ class ImplicitDecomposer(HodgeDecomposer):
                           solver=psd, potential="g", residual_scale=True,
                           timings=self.timings, timing_key="factor_rot"),
         ]
+
+    @cached_property
+    def Pi(self) -> sp.csr_matrix:
+        r""":math:`\Pi_\phi` (``3|T| x 3|T|``, blocks :math:`I - n_t n_t^T`), made on first use
+        (only the vertex extrapolator needs it; :math:`G_\phi` is written directly)."""
+        return iop.projector(self.normals)
 
     _solve_grad = property(lambda self: self.range_solver("curl_free"), doc="L_phi solver.")
     _solve_rot = property(lambda self: self.range_solver("div_free"), doc="L_F solver.")

@@ -38,6 +38,7 @@ __all__ = [
     "level_set_normals",
     "masses",
     "normal_operator",
+    "projected_gradient",
     "projector",
     "tangential_curl",
     "tet_gradients",
@@ -67,6 +68,23 @@ def gradient_3d(V: np.ndarray, T: np.ndarray, n_vertices: int, *,
     g = tet_gradients(V, T) if gradients is None else gradients
     k = len(T)
     data = np.ascontiguousarray(g.transpose(0, 2, 1)).reshape(-1)       # [t, c, i]
+    indices = np.broadcast_to(T[:, None, :], (k, 3, 4)).reshape(-1)
+    return sp.csr_matrix((data, indices, np.arange(0, 12 * k + 1, 4)), shape=(3 * k, n_vertices))
+
+
+def projected_gradient(V: np.ndarray, T: np.ndarray, n_vertices: int, normals: np.ndarray, *,
+                       gradients: np.ndarray | None = None) -> sp.csr_matrix:
+    r""":math:`G_\phi = \Pi_\phi G` (``3|T| x |V|``, report 2.1), written directly: row
+    ``(t, c)`` holds :math:`\nabla B_{i,t} - n_t (n_t \cdot \nabla B_{i,t})` (component
+    ``c``) at the columns ``T[t, i]``, the pattern of :func:`gradient_3d` (the sparse
+    product ``projector(normals) @ gradient_3d(...)`` gives the same matrix to round-off
+    and cost 0.9 s at 1e6 tets).
+
+    ``gradients``: :func:`tet_gradients` of ``(V, T)`` when the caller already has them."""
+    g = tet_gradients(V, T) if gradients is None else gradients
+    k = len(T)
+    gp = g - np.einsum("tic,tc->ti", g, normals)[:, :, None] * normals[:, None, :]
+    data = np.ascontiguousarray(gp.transpose(0, 2, 1)).reshape(-1)      # [t, c, i]
     indices = np.broadcast_to(T[:, None, :], (k, 3, 4)).reshape(-1)
     return sp.csr_matrix((data, indices, np.arange(0, 12 * k + 1, 4)), shape=(3 * k, n_vertices))
 
