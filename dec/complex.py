@@ -433,12 +433,6 @@ class SimplicialComplex:
             ok &= ok_prefix
         return np.where(ok, pos_c, 0), ok
 
-    def _make_keys(self, k: int, rows: np.ndarray) -> np.ndarray:
-        prefix, ok = self._lex_rank(k - 1, rows[:, :k])
-        if not ok.all():  # pragma: no cover - faces are generated closed
-            raise RuntimeError("internal error: a face prefix is missing")
-        return prefix * self._N + rows[:, k]
-
     def _find(self, k: int, rows: np.ndarray) -> np.ndarray:
         """Indices of k-simplices given as sorted vertex-row tuples that all exist (internal:
         faces of the complex's own simplices; no validation, no label map)."""

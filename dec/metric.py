@@ -502,6 +502,7 @@ def _whitney_mass(g: _Metric, k: int) -> sp.csr_matrix:
     w = math.factorial(k) ** 2
     nk = sc.n_simplices(k)
     rows, cols, vals = [], [], []
+    lam2 = lam * 2.0
     for a, A in enumerate(local):
         for B in local[a:]:
             entry = np.zeros(m)
@@ -509,8 +510,12 @@ def _whitney_mass(g: _Metric, k: int) -> sp.csr_matrix:
                 Ai = A[:i] + A[i + 1:]
                 for j in range(k + 1):
                     Bj = B[:j] + B[j + 1:]
-                    lab = lam * (2.0 if A[i] == B[j] else 1.0)
-                    entry += (-1.0) ** (i + j) * lab * minor(Ai, Bj)
+                    # (-1)^(i+j) * lab * minor, the sign applied as an exact add/subtract
+                    term = (lam2 if A[i] == B[j] else lam) * minor(Ai, Bj)
+                    if (i + j) % 2:
+                        entry -= term
+                    else:
+                        entry += term
             entry *= w
             ia, ib = faces(A), faces(B)
             # each pair of k-simplices once, as (lower, higher) index: the sum over the top
