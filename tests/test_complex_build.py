@@ -266,3 +266,27 @@ def test_is_pure_shortcut_agrees_with_coface_counts():
         sc = SimplicialComplex(build())
         want = all((sc.coface_count(k) > 0).all() for k in range(sc.dim))
         assert sc.is_pure == want, name
+
+
+def test_build_through_the_wide_key_branch_is_the_same(monkeypatch):
+    """Keys too wide to pack with their position (1e7-face meshes) take the argsort branch of
+    _sorted_order; forced on small inputs, the complex comes out identical."""
+    import dec.complex as complex_module
+
+    real = complex_module._sorted_order
+
+    def wide(keys, bound, overwrite=False):
+        return real(keys, 2**62, overwrite=overwrite)
+
+    for name in ("torus_shuffled", "thick_torus", "non_pure"):
+        top = CASES[name]()
+        want = SimplicialComplex(top)
+        monkeypatch.setattr(complex_module, "_sorted_order", wide)
+        got = SimplicialComplex(top)
+        monkeypatch.setattr(complex_module, "_sorted_order", real)
+        assert got.counts == want.counts
+        for k in range(want.dim + 1):
+            assert np.array_equal(got.simplices(k), want.simplices(k))
+            assert (got.boundary(k) != want.boundary(k)).nnz == 0
+        assert np.array_equal(got._lex2store[-1] if got._lex2store[-1] is not None else [],
+                              want._lex2store[-1] if want._lex2store[-1] is not None else [])
