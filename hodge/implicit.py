@@ -160,14 +160,17 @@ def _sample_increment(m: int) -> int:
     return max(SAMPLE_STEP, m // 4)
 
 
-def _combine(blocks: list, W: np.ndarray, step: int = 1 << 16) -> np.ndarray:
-    """``hstack(blocks) @ W`` by blocks of rows (one GEMM per row block, no full-size
-    concatenation)."""
-    out = np.empty((blocks[0].shape[0], W.shape[1]))
-    for r0 in range(0, len(out), step):
-        rows = np.hstack([B[r0:r0 + step] for B in blocks]) if len(blocks) > 1 else \
-            blocks[0][r0:r0 + step]
-        np.matmul(rows, W, out=out[r0:r0 + step])
+def _side_by_side(blocks: list) -> np.ndarray:
+    """``np.hstack(blocks)``, emptying the list as it goes (each block is released once
+    copied: the peak is the result plus the blocks not yet copied, not two full sets)."""
+    n = blocks[0].shape[0]
+    out = np.empty((n, sum(B.shape[1] for B in blocks)))
+    c = 0
+    while blocks:
+        B = blocks.pop(0)
+        out[:, c:c + B.shape[1]] = B
+        c += B.shape[1]
+        del B
     return out
 
 
@@ -492,17 +495,16 @@ class ImplicitDecomposer(HodgeDecomposer):
         r"""Rayleigh-Ritz of :math:`L_H` on all of ker H2 (dimension d) and the 2g harmonic
         fields; the M-orthonormal basis ``Q`` of ker H2 is formed only when asked for.
 
-        Random fields are projected onto ker H2 by :meth:`_sample_span`. With ``Y`` the
-        samples in the scaled coordinates :math:`M^{1/2} P_H Z` and ``C`` (``m x d``) from
-        the eigenvectors of their Gram matrix (then a Cholesky orthonormalisation),
-        :math:`Q = M^{-1/2} Y C`. Nothing tall is formed from ``Q``: the Rayleigh-Ritz
-        matrices are :math:`C^T (X^T L_H X) C` and :math:`C^T (X^T M_T X) C` with
-        :math:`X = M^{-1/2} Y` the samples themselves (:meth:`_rayleigh_matrices` over their
-        blocks), and the harmonic fields are ``X`` times the ``m x 2g`` coefficients of the
-        selected modes. At 1e6 tets forming ``Q`` (3e6 x 54) cost 5 s and 1.3 GB; the
-        products with the 65 sample columns instead of 54 cost less than that. ``Q``
-        (``kern["Q"]``, for tests and callers that want the whole kernel) is made on first
-        access from the same samples, drawn again (same seed, same rounds)."""
+        Random fields are projected onto ker H2 by :meth:`_sample_span`. With ``X`` the
+        ``m`` samples and ``C`` (``m x d``) from the eigenvectors of their Gram matrix (then
+        a Cholesky orthonormalisation), :math:`Q = X C`. Nothing tall is formed from ``Q``:
+        the Rayleigh-Ritz matrices are :math:`C^T (X^T L_H X) C` and
+        :math:`C^T (X^T M_T X) C` (:meth:`_rayleigh_matrices` on the samples), and the
+        harmonic fields are ``X`` times the ``m x 2g`` coefficients of the selected modes.
+        At 1e6 tets forming ``Q`` (3e6 x 54) cost 5 s; the products with the 65 samples
+        instead of 54 columns cost less. ``Q`` (``kern["Q"]``, for tests and callers that
+        want the whole kernel) is made on first access from the same samples, drawn again
+        (same seed, same rounds)."""
         t = time.perf_counter()
         blocks, gram, s, V_, d = self._sample_span()
         k = len(self.T)
@@ -517,11 +519,19 @@ class ImplicitDecomposer(HodgeDecomposer):
             C = V_[:, :d] / s[:d]
             R = np.linalg.cholesky(C.T @ gram @ C)
             C = C @ sla.solve_triangular(R, np.eye(d), lower=True).T
-            SL, SM = self._rayleigh_matrices(blocks, scale=sw)
+        else:
+            C = np.zeros((gram.shape[0], 0))
+        # the samples side by side, back in the unscaled coordinates X = M^(-1/2) Y (one
+        # array: products of the sparse factors with 65 columns at once cost a third of those
+        # with the rounds' blocks of 8-18 columns, and of forming Q)
+        X = _side_by_side(blocks)
+        del blocks
+        X /= sw[:, None]
+        if d:
+            SL, SM = self._rayleigh_matrices(X)
             QLQ, MQ = C.T @ SL @ C, C.T @ SM @ C
             QLQ, MQ = 0.5 * (QLQ + QLQ.T), 0.5 * (MQ + MQ.T)
         else:
-            C = np.zeros((gram.shape[0], 0))
             QLQ = MQ = np.zeros((0, 0))
         evals, evecs = np.linalg.eigh(QLQ)
         LQ_diag = np.diag(QLQ).copy()
@@ -531,8 +541,8 @@ class ImplicitDecomposer(HodgeDecomposer):
             # columns of Q with the lowest h^T L_H h, as coefficients of the samples
             cols = evecs[:, :two_g] if self.harmonic_method == "rayleigh" else \
                 np.eye(d)[:, np.argsort(LQ_diag)[:two_g]]
-            H = _combine(blocks, C @ cols) / sw[:, None]
-        del blocks
+            H = X @ (C @ cols)
+        del X
         # Rayleigh quotients against the tet volumes, scaled by h^2 (the certificate's count)
         if d:
             rho = sla.eigh(QLQ, MQ, eigvals_only=True)
@@ -542,8 +552,11 @@ class ImplicitDecomposer(HodgeDecomposer):
         self.timings["harmonic_space"] = time.perf_counter() - t
 
         def basis() -> np.ndarray:
-            return _combine(self._sample_span()[0], C) / sw[:, None] if d else \
-                np.zeros((3 * k, 0))
+            if not d:
+                return np.zeros((3 * k, 0))
+            Xb = _side_by_side(self._sample_span()[0])
+            Xb /= sw[:, None]
+            return Xb @ C
 
         return _KernelData({"dim": d, "evals": evals, "evecs": evecs, "rho": rho,
                             "sv_gap": float(s[d] / s[d - 1]) if 0 < d < len(s) else 0.0,
@@ -606,33 +619,19 @@ class ImplicitDecomposer(HodgeDecomposer):
                 "band (the crossing tets, tet_band's default) ")
         return blocks, gram, s, V_, d
 
-    def _rayleigh_matrices(self, Q, rows: int = 1 << 18, scale: np.ndarray | None = None):
+    def _rayleigh_matrices(self, Q: np.ndarray, rows: int = 1 << 18):
         r""":math:`Q^T L_H Q` and :math:`Q^T M_T Q` from the factors of
         :math:`L_H = D^T M_V^{-1} D + C_3^T M_{F^i}^{-1} C_3` (:math:`D = G^T M_T`), the
         tall products taken over blocks of ``rows`` rows (at 1e6 tets :math:`C_3 Q` alone
-        is 4e6 x d nonzeros' worth for d = 54). ``Q`` is an array or a list of column
-        blocks (taken side by side); ``scale``: divide its rows by these first (the samples
-        are kept as :math:`M^{1/2} X`)."""
-        blocks = [Q] if isinstance(Q, np.ndarray) else list(Q)
-        n = blocks[0].shape[0]
-        inv = None if scale is None else 1.0 / np.asarray(scale, dtype=np.float64)
-
-        def row_block(s0, s1):
-            X = np.hstack([B[s0:s1] for B in blocks]) if len(blocks) > 1 else \
-                np.array(blocks[0][s0:s1])
-            if inv is not None:
-                X *= inv[s0:s1, None]
-            return X
-
-        # every Gram sum is written B^T B of one weighted block (numpy then calls the
-        # symmetric rank-k update: 4x faster than the general product here)
+        is 6e6 x 65 for the 65 samples: 3.1 GB). Every Gram sum is written :math:`B^T B` of
+        one weighted block, which numpy computes as a symmetric rank-k update (4x faster
+        than the general product with a weighted copy, measured)."""
         sMT = np.sqrt(self.mass["M_T"])
-        d = sum(B.shape[1] for B in blocks)
+        d = Q.shape[1]
         MQ = np.zeros((d, d))
         DQ = np.zeros((self.G.shape[1], d))
-        for s0 in range(0, n, rows):
-            blk = row_block(s0, s0 + rows)
-            blk *= sMT[s0:s0 + rows, None]
+        for s0 in range(0, len(Q), rows):
+            blk = sMT[s0:s0 + rows, None] * Q[s0:s0 + rows]
             MQ += blk.T @ blk
             blk *= sMT[s0:s0 + rows, None]
             DQ += self.G[s0:s0 + rows].T @ blk            # D Q, D = G^T M_T
@@ -640,14 +639,9 @@ class ImplicitDecomposer(HodgeDecomposer):
         DQ /= np.sqrt(self.mass["M_V"])[:, None]
         QLQ = DQ.T @ DQ
         del DQ
-        C3 = self.C_3
-        if inv is not None:                                # C_3 diag(1 / scale)
-            C3 = C3.copy()
-            C3.data *= inv[C3.indices]
         swF = np.repeat(1.0 / np.sqrt(self.mass["M_Fi"]), 3)
-        for s0 in range(0, C3.shape[0], rows):
-            part = C3[s0:s0 + rows]
-            X = np.hstack([part @ B for B in blocks]) if len(blocks) > 1 else part @ blocks[0]
+        for s0 in range(0, self.C_3.shape[0], rows):
+            X = self.C_3[s0:s0 + rows] @ Q
             X *= swF[s0:s0 + rows, None]
             QLQ += X.T @ X
         return 0.5 * (QLQ + QLQ.T), 0.5 * (MQ + MQ.T)
@@ -661,45 +655,49 @@ class ImplicitDecomposer(HodgeDecomposer):
         return cache[r.name]
 
     def _sample_kernel(self, Z: np.ndarray, scaled: bool = False) -> np.ndarray:
-        r""":math:`P_H Z` for a block of columns, without temporaries per part: ``Z`` minus
-        its curl-free and divergence-free projections, then projected onto the tangent
-        planes. The last step removes the normal part of ``Z`` and, in the same pass, the
-        normal round-off of the two projections (exactly tangential in exact arithmetic;
-        the surface weights amplify that round-off where a tet holds little level-set area):
-        the same as :meth:`project_harmonic_space` followed by the removal of the normal
-        round-off, which is what the samples were made with before.
+        r""":math:`P_H Z` for a block of columns, computed in place (``Z`` is overwritten
+        and returned): ``Z`` minus its curl-free and divergence-free projections, then
+        projected onto the tangent planes. The last step removes the normal part of ``Z``
+        and, in the same pass, the normal round-off of the two projections (exactly
+        tangential in exact arithmetic; the surface weights amplify that round-off where a
+        tet holds little level-set area): the same as :meth:`project_harmonic_space`
+        followed by the removal of the normal round-off, which is what the samples were
+        made with before.
 
         ``scaled``: measure the solves' residuals against the size of the right-hand sides
         before cancellation (``|A^T M| |Z|``; needed when ``Z`` may already lie near the
         complement of a range, e.g. a field in ker H2). Random samples do not: their
-        right-hand sides are of the size of those terms (measured: ``|b|`` is 0.3-0.5 of
-        it), and the two products with ``|A^T M|`` cost 2.5 s at 1e6 tets."""
-        P = None
-        absZ = None
-        for r in self.core.ranges:
-            if isinstance(r, OperatorRange):
-                # the range's projection A N^+ A^T M Z, with the refinement stopped at
-                # SAMPLE_TARGET (the stalling last step towards PSD_TARGET changes nothing
-                # the samples need: measured residuals 1.5e-8, 3e-12, 1.9e-14, 1.9e-14)
-                b = r.adjoint @ Z
-                scale = None
-                if scaled:
-                    if absZ is None:
-                        absZ = np.abs(Z)
-                    scale = self._abs_adjoint(r) @ absZ
-                    scale = np.sqrt(np.einsum("ij,ij->j", scale, scale))
-                part = r.A @ r.solver.solve(b, scale=scale, target=SAMPLE_TARGET)
-                del b
-                if P is None:
-                    P = Z - part
-                else:
-                    P -= part
-                del part
+        right-hand sides are of the size of those terms (measured on the default torus and
+        wireframe bands: ``|b|`` is 0.25-0.27 of it for the curl-free range, 0.53-0.55 for
+        the divergence-free one), and the two products with ``|A^T M|`` cost 2.5 s at 1e6
+        tets."""
+        # both right-hand sides from the input (as P_grad, P_rot of Z itself), then Z is
+        # overwritten: no second full-size array (at 1e6 tets 65 columns are 1.6 GB, and
+        # fresh memory costs more to touch than the subtraction)
+        ops = [r for r in self.core.ranges if isinstance(r, OperatorRange)]
+        absZ = np.abs(Z) if scaled else None
+        rhs = []
+        for r in ops:
+            scale = None
+            if scaled:
+                scale = self._abs_adjoint(r) @ absZ
+                scale = np.sqrt(np.einsum("ij,ij->j", scale, scale))
+            rhs.append([r.adjoint @ Z, scale])
         del absZ
-        if P is None:                                      # pragma: no cover - no ranges
-            P = Z.copy()
-        P -= self._normal(P)
-        return P
+        for r, item in zip(ops, rhs, strict=True):
+            # the range's projection A N^+ A^T M Z, with the refinement stopped at
+            # SAMPLE_TARGET (the stalling last step towards PSD_TARGET changes nothing the
+            # samples need: measured residuals 1.5e-8, 3e-12, 1.9e-14, 1.9e-14)
+            x = r.solver.solve(item[0], scale=item[1], target=SAMPLE_TARGET)
+            item[0] = None
+            Z -= r.A @ x
+            del x
+        # the normal part, removed in place, one component at a time
+        u = Z.reshape(len(self.T), 3, -1)
+        dots = np.einsum("tc,tcj->tj", self.normals, u)
+        for c in range(3):
+            u[:, c, :] -= self.normals[:, c, None] * dots
+        return Z
 
     def _select_harmonic(self) -> np.ndarray:
         kern = self._kernel
