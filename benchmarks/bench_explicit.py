@@ -94,12 +94,13 @@ def run_case(kind: str, size: int, baseline: bool, mesh_file: str | None = None,
     t = time.perf_counter()
     H = dcp._harmonic_matrix()            # the certified basis, kept by the decomposer
     row["harmonic_basis_s"] = time.perf_counter() - t
+    first, further = field(), [field() for _ in range(3)]     # made before the timings
     t = time.perf_counter()
-    res = dcp.decompose(field())
+    res = dcp.decompose(first)
     row["first_field_s"] = time.perf_counter() - t
     t = time.perf_counter()
-    for _ in range(3):
-        dcp.decompose(field())
+    for v in further:
+        dcp.decompose(v)
     row["further_field_s"] = (time.perf_counter() - t) / 3
     row["total_s"] = sum(row[k] for k in ("operators_s", "factor_s", "topology_s",
                                           "harmonic_basis_s", "first_field_s"))
