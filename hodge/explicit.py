@@ -75,8 +75,8 @@ from dec.projection import (
 from dec.solvers import SingularSPDSolver, default_backend
 from hodge import operators as ops
 
-__all__ = ["BOUNDARY_CONDITIONS", "DIV_FREE_MODES", "INNER_PRODUCTS", "Decomposer",
-           "Decomposition", "decompose", "face_mass_weights"]
+__all__ = ["BETTI_SOURCES", "BOUNDARY_CONDITIONS", "DIV_FREE_MODES", "INNER_PRODUCTS",
+           "Decomposer", "Decomposition", "decompose", "face_mass_weights"]
 
 #: Relative normal component of an input field above which a warning is emitted.
 TANGENT_WARN = 1e-8
@@ -95,10 +95,12 @@ INNER_PRODUCTS = ("area", "barycentric", "circumcentric", "galerkin")
 #: ``"solve"``: :math:`JG_E g` with :math:`L_E g = C x` for every field (the report's
 #: formulas; ``h`` is then the remainder :math:`x - G_V f - JG_E g`).
 DIV_FREE_MODES = ("complement", "solve")
-#: Above this many faces the topology stage takes the Betti numbers from the Euler-Poincare
-#: formula with b0 and b2 counted (exact for a 2-complex) instead of gudhi's persistence
-#: (16 s and over a GB at 4e6 faces).
-GUDHI_MAX_FACES = 2_000_000
+#: With ``betti="auto"``, above this many faces the topology stage takes the Betti numbers
+#: from the Euler-Poincare formula with b0 and b2 counted (exact for a 2-complex) instead of
+#: gudhi's persistence (1.9 s of a 10 s budget at 1e6 faces, 16 s and over a GB at 4e6).
+GUDHI_MAX_FACES = 500_000
+#: Sources of the Betti numbers (``Decomposer(betti=...)``).
+BETTI_SOURCES = ("auto", "gudhi", "euler")
 #: Columns per block of the Poisson solves that remove the exact parts of the cocycle fields.
 BASIS_BLOCK = 16
 #: Random unit probes of the M-orthonormality of the harmonic basis, and the largest error
@@ -284,6 +286,11 @@ class Decomposer(HodgeDecomposer):
     inner_product : str or (m,) array, default "area"
         Inner product of face fields (:func:`face_mass_weights`): ``"area"`` (the report's
         :math:`M_X`), a Hodge-star kind of :mod:`dec.metric`, or positive face weights.
+    betti : {"auto", "gudhi", "euler"}, default "auto"
+        Source of the Betti numbers the harmonic dimension is checked against: gudhi's
+        persistence, or the Euler-Poincare formula with :math:`b_0, b_2` counted
+        (:func:`dec.boundary.euler_surface_betti`, exact on the manifold surfaces accepted
+        here); ``"auto"``: gudhi up to :data:`GUDHI_MAX_FACES` faces.
     div_free : {"complement", "solve"}, default "complement"
         :data:`DIV_FREE_MODES`: the divergence-free part as :math:`x - G_V f - H c` with
         ``g`` (and the :math:`L_E` factor) solved only when ``result.g`` is read, or
@@ -305,8 +312,11 @@ class Decomposer(HodgeDecomposer):
 
     def __init__(self, V, F, *, backend: str | None = None, tree: str = "bfs",
                  inner_product="area", boundary: str = "tangential",
-                 div_free: str = "complement") -> None:
+                 div_free: str = "complement", betti: str = "auto") -> None:
         t0 = time.perf_counter()
+        if betti not in BETTI_SOURCES:
+            raise ValueError(f"betti must be one of {', '.join(BETTI_SOURCES)}, got {betti!r}")
+        self._betti = betti
         if div_free not in DIV_FREE_MODES:
             raise ValueError(f"div_free must be one of {', '.join(DIV_FREE_MODES)}, got "
                              f"{div_free!r}")
@@ -554,7 +564,8 @@ class Decomposer(HodgeDecomposer):
         with self._timed("topology"):
             sb = self.surface_boundary
             genera = sb.component_genera
-            if len(self.F) > GUDHI_MAX_FACES:
+            if self._betti == "euler" or (self._betti == "auto"
+                                          and len(self.F) > GUDHI_MAX_FACES):
                 from dec.boundary import euler_surface_betti
 
                 # Euler-Poincare with b0, b2 counted (exact); the harmonic certificate's

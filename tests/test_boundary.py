@@ -386,3 +386,17 @@ def test_decomposer_uses_euler_poincare_above_the_gudhi_limit(monkeypatch):
     cert = big.certificate
     assert cert.passed and cert.expected_source.startswith("Euler-Poincare")
     assert cert.found_dim == ref.certificate.found_dim == 2 + 5 - 1
+
+
+@pytest.mark.parametrize("boundary", ["tangential", "normal"])
+def test_betti_source_forced_both_ways(boundary):
+    from dec import primitives as P
+
+    V, F = P.holed_torus(3, hole_radius=0.2, n_major=32, n_minor=16)
+    g = Decomposer(V, F, betti="gudhi", boundary=boundary)
+    e = Decomposer(V, F, betti="euler", boundary=boundary)
+    assert g.topology["betti_source"] == "gudhi" and e.topology["betti_source"].startswith("Euler")
+    assert g.topology["expected_harmonic_dim"] == e.topology["expected_harmonic_dim"] == 4
+    assert g.certificate.passed and e.certificate.passed
+    with pytest.raises(ValueError, match="betti must be one of"):
+        Decomposer(V, F, betti="persistence")
