@@ -4,10 +4,14 @@ For the torus and the genus-3 tetrahedron wireframe, at about 1e3, 3e3, 1e4, 3e4
 1e6 with ``--max 1e6``) band tets: seconds per stage (``band``: :func:`meshing.tet_band` with its
 topology check; ``ops``: the operators; ``fgrad``/``frot``: the two factorisations; ``harm``: the
 basis of ker H2 and the 2g harmonic fields; ``1st``: the first decomposition of a random field,
-without the stages above; ``2nd``: a second field, every factor reused), total, peak memory
+without the stages above; ``2nd``: a second field, every factor reused), total, its CPU
+seconds (``cpu``: below the wall time when other processes take the cores), peak memory
 (``ru_maxrss`` of a fresh subprocess per case), dim ker H2, number of harmonic fields, spectral
-gap and orthogonality residual; and the fitted exponent of total time against tets (log-log slope
-between the two largest sizes, and ``np.polyfit`` over the sizes >= 1e4).
+gap, orthogonality residual and the certificate's status (``cert``; the JSON rows also hold
+the Rayleigh count); and the fitted exponent of total time against tets (log-log slope
+between the two largest sizes, and ``np.polyfit`` over the sizes >= 1e4). The issue-11 target
+line asks for the 1e6 wireframe in < 60 s and < 8 GB with its certificate passing and the
+total growing at most like n^1.2.
 
 Baseline, in the same run: the dense oracle ``tests/oracle/implicit_reference.py``
 (``ReferenceImplicit``, compared with the sparse decomposer in the report's settings:
