@@ -268,6 +268,18 @@ class AMGFactor(BaseFactor):
             return (self._A @ P[0])[None, :]
         return np.ascontiguousarray((self._A @ P.T).T)
 
+    def solve(self, B, floor=None) -> np.ndarray:
+        """:meth:`BaseFactor.solve`; ``floor`` (a number or one per column): stop a column at
+        ``|r| <= rtol * max(|b|, floor)`` instead of ``rtol * |b|`` (for right-hand sides
+        that are zero up to round-off, whose size before cancellation is ``floor``)."""
+        self._floor = floor
+        try:
+            return super().solve(B)
+        finally:
+            self._floor = None
+
+    _floor = None
+
     def _solve(self, B: np.ndarray) -> np.ndarray:
         r"""Preconditioned CG on every column at once.
 
@@ -286,10 +298,18 @@ class AMGFactor(BaseFactor):
         k = len(BT)
         XT = np.zeros_like(BT)
         nb = np.sqrt(_dots(BT, BT))
+        if self._floor is not None:
+            # residuals relative to the size before cancellation (see solve): a column with
+            # |b| at most rtol times it is solved by x = 0
+            nb = np.maximum(nb, np.broadcast_to(np.asarray(self._floor, dtype=np.float64), (k,)))
+            small = np.sqrt(_dots(BT, BT)) <= rtol * nb
+            if small.any():
+                BT = BT.copy()                      # may be a view of the caller's B
+                BT[small] = 0.0
         its = np.zeros(k, dtype=np.int64)
         res = np.zeros(k)
         restarts = np.zeros(k, dtype=np.int64)
-        cols = np.nonzero(nb > 0)[0]               # active columns (a zero b gives x = 0)
+        cols = np.nonzero(np.any(BT != 0, axis=1))[0]   # active columns (b = 0 gives x = 0)
         Xa, R = XT[cols], BT[cols]                 # copies (fancy indexing)
         Z = self._apply_preconditioner(R)
         P = Z.copy()

@@ -386,11 +386,13 @@ class OperatorRange(Range):
         den = np.linalg.norm(self._abs_adjoint @ abs_scale, axis=0)
         return num / np.maximum(den, TINY)
 
-    def _potential(self, x):
+    def _potential(self, x, floor: bool = False):
         b = self.adjoint @ x
         if self.residual_scale == "lazy":      # computed by the solver only if it needs it
-            return b, self.solver.solve(b, scale=lambda: np.linalg.norm(
-                self._abs_adjoint @ np.abs(x), axis=0))
+            scale = lambda: np.linalg.norm(self._abs_adjoint @ np.abs(x), axis=0)  # noqa: E731
+            if floor:
+                return b, self.solver.solve(b, scale=scale, floor=True)
+            return b, self.solver.solve(b, scale=scale)
         if self.residual_scale:
             scale = np.linalg.norm(self._abs_adjoint @ np.abs(x), axis=0)
             return b, self.solver.solve(b, scale=scale)
@@ -402,8 +404,18 @@ class OperatorRange(Range):
 
     def gram(self, Q):
         r""":math:`Q^T M A N^{+} A^T M Q = b^T p` with :math:`b = A^T M Q`, :math:`N p = b`:
-        potential-sized arrays only, no field-sized ones."""
-        b, p = self._potential(Q)
+        potential-sized arrays only, no field-sized ones.
+
+        With ``residual_scale="lazy"`` an iterative solver stops at the residual
+        ``rtol * max(|b|, s)``, ``s = | |A^T M| |q| |`` (``floor=True``): the columns of a
+        harmonic basis have ``b`` at round-off, on which CG would iterate as long as on a real
+        right-hand side (half the certificate's time at 1e7 faces). CG from zero
+        under-estimates :math:`b^T N^+ b` by :math:`|e|_N^2 \le |r|^2 / \lambda_{min}(N)`:
+        for the explicit ``L_V`` at 1e7 faces (``s`` about 1, :math:`\lambda_{min}` about
+        :math:`h^2` = 1e-7) below 1e-17, a range component below 3e-9 against the
+        tolerance 1e-6; a direction with a real component ``c`` has ``|b|`` of order ``c s``
+        and is solved to ``rtol / c`` relative."""
+        b, p = self._potential(Q, floor=self.residual_scale == "lazy")
         return b.T @ p
 
 

@@ -772,13 +772,20 @@ class SingularSPDSolver(_FactorMemory):
         out[self._rows] = Xk - (self._mean_op @ Xk)[self._labels]
         return out
 
-    def solve(self, b, scale=None) -> np.ndarray:
+    def solve(self, b, scale=None, floor: bool = False) -> np.ndarray:
         """Minimum-norm solution (zero mean per kernel block) for ``(n,)`` or ``(n, c)``
         ``b``. The residual check is relative to ``max(|b|, scale)`` per column: pass as
         ``scale`` (an array, or a callable evaluated only when the check against ``|b|``
         fails) the size ``b`` would have without cancellation (``| |A^T| |M x| |`` for
         ``b = A^T M x``), so that a right-hand side that is zero up to round-off (a field in
-        the kernel, such as a harmonic one) is not asked for digits it does not have."""
+        the kernel, such as a harmonic one) is not asked for digits it does not have.
+
+        ``floor=True`` (with ``scale``): an iterative backend also *stops* at that residual,
+        ``rtol * max(|b|, scale)`` (the certificate's solves of near-zero right-hand sides,
+        where CG would otherwise iterate on round-off); direct factors ignore it."""
+        iterative = getattr(self._factor, "iterative", False)
+        if floor and iterative and scale is not None:
+            scale = np.asarray(scale() if callable(scale) else scale, dtype=np.float64)
         b = _check_rhs(b, self.shape[0])
         bc = self._centre(b)
         nb = float(np.linalg.norm(b))
@@ -786,7 +793,10 @@ class SingularSPDSolver(_FactorMemory):
         x = np.zeros_like(bc)
         ks = self._keep if self._keep_slice is None else self._keep_slice
         bk = bc[ks]
-        xk = self._factor.solve(bk)
+        if floor and iterative and scale is not None:
+            xk = self._factor.solve(bk, floor=scale)
+        else:
+            xk = self._factor.solve(bk)
         # the reduced matrix is definite only if the labels name the whole kernel: a wrong
         # kernel still "factors" by round-off and returns garbage, which the residual shows.
         # Many right-hand sides: the residual of two fixed random combinations of them (a

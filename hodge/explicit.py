@@ -880,9 +880,9 @@ class _MeshSolver(SingularSPDSolver):
             f"shape is beyond a float64 direct solve (far-flung vertices or needle "
             f"triangles); remesh it or remove those faces [{str(exc).splitlines()[0]}]")
 
-    def solve(self, b, scale=None):
+    def solve(self, b, scale=None, floor: bool = False):
         try:
-            return super().solve(b, scale=scale)
+            return super().solve(b, scale=scale, floor=floor)
         except SolverError as exc:
             if getattr(getattr(self, "_factor", None), "iterative", False):
                 raise      # an iterative backend's failure is the solver's, not the mesh's

@@ -192,3 +192,45 @@ def test_direct_memory_estimate_and_choice(monkeypatch):
         A.direct_budget()
     monkeypatch.delenv(A.DIRECT_BUDGET_ENV)
     assert 0 < A.direct_budget()
+
+
+# ---------------------------------------------------------------- residual floor (issue 13)
+def test_floor_stops_a_round_off_right_hand_side_and_keeps_real_ones():
+    """With ``floor`` (the size before cancellation) CG stops at ``rtol * max(|b|, floor)``:
+    a right-hand side at round-off is solved by x = 0 at once, a real one as before."""
+    V, F = MESHES["torus"]()
+    d = hodge.Decomposer(V, F)
+    L = d._ops["L_V"][1:, 1:].tocsr()
+    f = A.AMGFactor(L)
+    rng = np.random.default_rng(1)
+    b = rng.standard_normal(L.shape[0])
+    tiny = 1e-14 * b
+    keep = tiny.copy()
+    x = f.solve(tiny, floor=np.linalg.norm(b))
+    assert np.all(x == 0) and np.array_equal(tiny, keep)         # input not modified
+    f.solve(tiny)                                                  # no floor: full CG
+    assert f.last_iterations > 5
+    xr = f.solve(b, floor=np.linalg.norm(b))
+    assert np.linalg.norm(L @ xr - b) <= 10 * f.rtol * np.linalg.norm(b)
+
+
+class _GradientInsteadAMG(hodge.Decomposer):
+    """Broken: a gradient field in place of one harmonic field (AMG backend)."""
+
+    def _build_harmonic_space(self):
+        from dec.projection import HarmonicSpace
+
+        s = super()._build_harmonic_space()
+        B = np.asarray(s.basis).copy()
+        B[:, 0] = self.G_V @ (self.V[:, 0] ** 2)
+        return HarmonicSpace(B, s.expected_dim, s.expected_source, s.method, s.checks)
+
+
+def test_certificate_with_the_floor_still_fails_on_a_gradient():
+    V, F = MESHES["torus"]()
+    bad = _GradientInsteadAMG(V, F, backend="amg").certificate
+    assert not bad.passed and bad.found_dim == 1 and max(bad.range_residuals) > 0.5
+    good = hodge.Decomposer(V, F, backend="amg").certificate
+    ref = hodge.Decomposer(V, F).certificate
+    assert good.passed and max(good.range_residuals) < 1e-8
+    assert good.found_dim == ref.found_dim == 2
