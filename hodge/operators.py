@@ -67,8 +67,10 @@ def gradient(V: np.ndarray, F: np.ndarray, n_vertices: int,
     m = len(F)
     # row 3t + c holds the three corners of face t: build CSR directly (no duplicates)
     data = np.ascontiguousarray(g.transpose(0, 2, 1)).reshape(-1)       # [t, c, i]
-    indices = np.broadcast_to(F[:, None, :], (m, 3, 3)).reshape(-1)
-    indptr = np.arange(0, 9 * m + 1, 3)
+    # index arrays made in the dtype scipy keeps (int32 when it fits): no cast copy
+    idx = np.int32 if max(9 * m, n_vertices) < 2 ** 31 - 1 else np.int64
+    indices = np.broadcast_to(F.astype(idx, copy=False)[:, None, :], (m, 3, 3)).reshape(-1)
+    indptr = np.arange(0, 9 * m + 1, 3, dtype=idx)
     return sp.csr_matrix((data, indices, indptr), shape=(3 * m, n_vertices))
 
 
@@ -93,8 +95,10 @@ def curl(sc: SimplicialComplex, V: np.ndarray) -> sp.csr_matrix:
     evec = V[E[:, 1]] - V[E[:, 0]]
     row = np.repeat(np.arange(B.shape[0]), np.diff(B.indptr))
     # each entry (e, t) of B becomes the three columns 3t, 3t + 1, 3t + 2 of row e, in order
-    return sp.csr_matrix(((B.data[:, None] * evec[row]).ravel(),
-                          (3 * B.indices[:, None] + np.arange(3)).ravel(), 3 * B.indptr),
+    idx = np.int32 if 3 * max(B.nnz, B.shape[1]) < 2 ** 31 - 1 else np.int64
+    cols = (3 * B.indices.astype(idx, copy=False)[:, None] + np.arange(3, dtype=idx)).ravel()
+    return sp.csr_matrix(((B.data[:, None] * evec[row]).ravel(), cols,
+                          3 * B.indptr.astype(idx, copy=False)),
                          shape=(B.shape[0], 3 * B.shape[1]))
 
 
