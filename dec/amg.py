@@ -53,6 +53,8 @@ from dec.solvers import (
     BYTES_PER_ENTRY,
     CONVERGENCE_SLACK,
     BaseFactor,
+    _check_rhs,
+    _check_solution,
     _check_square,
     available_backends,
     default_backend,
@@ -272,15 +274,15 @@ class AMGFactor(BaseFactor):
         """:meth:`BaseFactor.solve`; ``floor`` (a number or one per column): stop a column at
         ``|r| <= rtol * max(|b|, floor)`` instead of ``rtol * |b|`` (for right-hand sides
         that are zero up to round-off, whose size before cancellation is ``floor``)."""
-        self._floor = floor
-        try:
-            return super().solve(B)
-        finally:
-            self._floor = None
+        B = _check_rhs(B, self.shape[0])
+        if self.shape[0] == 0:
+            return np.zeros_like(B)
+        X = np.asarray(self._solve(np.ascontiguousarray(B), floor))   # floor per call
+        if X.shape != B.shape:
+            X = X.reshape(B.shape)
+        return _check_solution(X)
 
-    _floor = None
-
-    def _solve(self, B: np.ndarray) -> np.ndarray:
+    def _solve(self, B: np.ndarray, floor=None) -> np.ndarray:
         r"""Preconditioned CG on every column at once.
 
         Per iteration: :math:`\alpha = r^T z / p^T A p`, :math:`x \leftarrow x + \alpha p`,
@@ -298,10 +300,10 @@ class AMGFactor(BaseFactor):
         k = len(BT)
         XT = np.zeros_like(BT)
         nb = np.sqrt(_dots(BT, BT))
-        if self._floor is not None:
+        if floor is not None:
             # residuals relative to the size before cancellation (see solve): a column with
             # |b| at most rtol times it is solved by x = 0
-            nb = np.maximum(nb, np.broadcast_to(np.asarray(self._floor, dtype=np.float64), (k,)))
+            nb = np.maximum(nb, np.broadcast_to(np.asarray(floor, dtype=np.float64), (k,)))
             small = np.sqrt(_dots(BT, BT)) <= rtol * nb
             if small.any():
                 BT = BT.copy()                      # may be a view of the caller's B

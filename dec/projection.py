@@ -55,6 +55,7 @@ import scipy.sparse as sp
 from dec.geometry import TINY, power_of_two_unit
 
 __all__ = [
+    "COMPLEMENT_FLOOR",
     "GRAM_RANK_TOL",
     "HARMONIC_TOL",
     "MANY_CHUNK_BYTES",
@@ -81,6 +82,12 @@ HARMONIC_TOL = 1e-6
 #: A decomposition whose parts are not orthogonal to this (relative to the squared norm of
 #: the input) fails.
 ORTHOGONALITY_TOL = 1e-8
+#: A harmonic direction ``q`` counts as orthogonal to a complement range that is not factored
+#: when its relative adjoint residual ``|A^T M q| / | |A^T M| |q| |`` is at most this (round-off:
+#: measured 1e-16 to 3e-14 on exact harmonic bases); its component is then below this times
+#: ``| |A^T M| |q| | / sqrt(lambda_min(N))``, about 1e-9 at 1e7 faces. Above it the range is
+#: factored and the component measured (:meth:`ProjectionCore.range_gram`).
+COMPLEMENT_FLOOR = 1e-12
 #: Rows per chunk of a Gram matrix of blocks of fields.
 ROW_CHUNK = 1 << 16
 #: Above this many harmonic fields the certificate probes random combinations first (one
@@ -585,25 +592,29 @@ class HodgeReport(Mapping):
 
 class LazyPotential:
     """The potential of a complement range's part, solved when first asked for:
-    ``transform(unit * p)`` with ``N p = A^T M y`` (``y`` the part in the units of the solve,
-    ``unit`` the field's power-of-two unit; ``transform`` maps the potential to the result's
-    layout and units, set by the variant's ``_make_result``)."""
+    ``transform(unit * p)`` with ``N p = b``, ``b = A^T M y`` (``y`` the part in the units of
+    the solve, ``b`` computed when the part is, so that editing the returned part does not
+    change the potential; ``unit`` the field's power-of-two unit; ``transform`` maps the
+    potential to the result's layout and units, set by the variant's ``_make_result``)."""
 
-    __slots__ = ("part", "range", "transform", "unit")
+    __slots__ = ("range", "rhs", "scale", "transform", "unit")
 
-    def __init__(self, rng: OperatorRange, part: np.ndarray, unit: float,
-                 transform: Callable | None = None) -> None:
-        self.range, self.part, self.unit, self.transform = rng, part, float(unit), transform
+    def __init__(self, rng: OperatorRange, rhs: np.ndarray, unit: float,
+                 transform: Callable | None = None, scale: float | None = None) -> None:
+        self.range, self.rhs, self.unit, self.transform = rng, rhs, float(unit), transform
+        self.scale = scale
 
     def then(self, transform: Callable) -> LazyPotential:
         """The same potential followed by ``transform``."""
         first = self.transform
-        return LazyPotential(self.range, self.part, self.unit,
+        return LazyPotential(self.range, self.rhs, self.unit,
                               transform if first is None else
-                              (lambda p: transform(first(p))))
+                              (lambda p: transform(first(p))), scale=self.scale)
 
     def resolve(self) -> np.ndarray:
-        p = self.range.potential_of(np.ascontiguousarray(self.part))
+        b = np.ascontiguousarray(self.rhs)
+        solver = self.range.solver
+        p = solver.solve(b) if self.scale is None else solver.solve(b, scale=self.scale)
         if self.unit != 1.0:
             p = p * self.unit
         return p if self.transform is None else self.transform(p)
@@ -713,11 +724,20 @@ class ProjectionCore:
             if isinstance(r, PointwiseRange):
                 K += self.inner.inner(Q, r.project(Q)[0])
             elif r is self.complement_range and not r.factored:
-                # no factor: the relative adjoint residuals stand for the components (the
-                # same scale for every column, so K's eigenvalues stay those of directions)
-                R = np.asarray(r.adjoint @ np.asarray(Q))
-                den = np.linalg.norm(r._abs_adjoint @ np.abs(np.asarray(Q)), axis=0)
-                K += (R.T @ R) / max(float(den.max(initial=0.0)), TINY) ** 2
+                # no factor yet: if A^T M q is at round-off for every column (relative to its
+                # size before cancellation), the component is below COMPLEMENT_FLOOR times
+                # that size over sqrt(lambda_min(N)) and no solve is needed; otherwise the
+                # range is factored now and the component measured exactly (a small relative
+                # adjoint residual is NOT a small component: for a smooth field of the range
+                # it is smaller by the mesh size h)
+                Qd = np.asarray(Q)
+                R = np.asarray(r.adjoint @ Qd)
+                den = np.linalg.norm(r._abs_adjoint @ np.abs(Qd), axis=0)
+                rel = np.linalg.norm(R, axis=0) / np.maximum(den, TINY)
+                if rel.size and float(rel.max()) > COMPLEMENT_FLOOR:
+                    K += r.gram(Q)
+                else:
+                    K += (R.T @ R) / max(float(den.max(initial=0.0)), TINY) ** 2
             else:
                 K += r.gram(Q)
         return 0.5 * (K + K.T)
@@ -921,11 +941,9 @@ class HodgeDecomposer:
         result holds its parts (a returned list of ``n`` results holds ``n`` of them); for
         long runs pass an iterator (``iter(stack)``) and keep what you need of each result.
         The core hands each result the columns of one block per part (views, strided for
-        chunks of more than one field); a variant whose parts have another shape copies them
-        (the explicit decomposer's ``(m, 3)`` parts of a chunk of more than one field are
-        copies, since a strided column cannot be reshaped in place). Where a result's array is
-        a view, keeping it keeps that block, i.e. the same part of the chunk's other fields,
-        alive; ``np.ascontiguousarray`` it if that matters.
+        chunks of more than one field; the explicit decomposer's ``(m, 3)`` parts are strided
+        views of them too): keeping a result's array keeps that block, i.e. the same part of
+        the chunk's other fields, alive; ``np.ascontiguousarray`` it if that matters.
 
         Raises ``ValueError`` (naming the field) for a field the variant refuses, and for a
         single field passed where a stack is expected.
@@ -1111,6 +1129,13 @@ class HodgeDecomposer:
         # construction and reconstruction_residual is round-off only; the checks that can
         # fail are then the orthogonality (the absorbed remainder against the other parts)
         # and kernel_remainder (its size)
+        if comp is not None:
+            # right-hand side and its size before cancellation of the lazy potential, made
+            # now from the block (one product each for the chunk)
+            y = parts[comp.name]
+            comp_rhs = comp.adjoint @ y
+            comp_scale = np.linalg.norm(comp._abs_adjoint @ np.abs(y), axis=0)
+            del y
         checks_time = time.perf_counter() - t
         out = []
         for j in range(k):
@@ -1132,7 +1157,9 @@ class HodgeDecomposer:
             details.update(self._report_details(X[:, j], parts_j, parts_j["harmonic"]))
             if comp is not None:
                 # the complement range's potential, solved on first access (its factor too)
-                pots_j[comp.potential] = LazyPotential(comp, parts_j[comp.name], unit[j])
+                # from A^T M y made now: a returned part edited in place does not change it
+                pots_j[comp.potential] = LazyPotential(comp, comp_rhs[:, j], unit[j],
+                                                       scale=float(comp_scale[j]))
             if unit[j] != 1.0:                  # back to the field's units
                 u = unit[j]
                 parts_j = {name: p * u for name, p in parts_j.items()}

@@ -585,7 +585,9 @@ def build_parser() -> argparse.ArgumentParser:
                    dest="div_free",
                    help="divergence-free part: complement (default; x - curl-free - "
                         "harmonic, the edge Laplacian factored only if g is written, with "
-                        "--out) or solve (JG_E g from the edge solve for every field)")
+                        "--out) or solve (JG_E g from the edge solve for every field); a "
+                        "stack of fields with --out always solves, in blocks (its npz holds "
+                        "g for every field)")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--field", metavar="FILE.npy", help="(m, 3) face field, one row per "
                      "face, or a stack (n, m, 3) of them (block solves; one summary)")

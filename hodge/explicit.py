@@ -647,8 +647,8 @@ class Decomposer(HodgeDecomposer):
             # the other kernel trivial)
             labels = self._free["edge_labels"]
             rank_JG = n_edges - len(np.unique(labels[labels >= 0]))
-            how_JG = ("G_V from its pinned factorisation, JG_E from its kernel, the constants "
-                      "of each closed component (L_E not factored)")
+            how_JG = ("G_V measured by its pinned factorisation; JG_E not measured (L_E not "
+                      "factored): |E| minus the closed components, the kernel of C^T")
         count = 2 * m - rank_G - rank_JG
         source = ("gudhi b1 (Z/2) of the surface" if self.boundary == "tangential"
                   or not self.surface_boundary.n_loops else

@@ -397,11 +397,14 @@ def test_certificate_sees_a_co_gradient_without_the_edge_factor(div_free):
     V, F = P.torus()
     dcp = _CoGradientInstead(V, F, div_free=div_free)
     cert = dcp.certificate
-    assert dcp.core.ranges[1].factored == (div_free == "solve")
+    # its curl is far above round-off: the certificate factors L_E and measures it
+    assert dcp.core.ranges[1].factored
     assert not cert.passed and cert.found_dim == 1 and cert.supplied_dim == 2
     assert max(cert.range_residuals) > 1e-3
-    good = Decomposer(V, F, div_free=div_free).certificate
+    good_dcp = Decomposer(V, F, div_free=div_free)
+    good = good_dcp.certificate
     assert good.passed and max(good.range_residuals) < 1e-12
+    assert good_dcp.core.ranges[1].factored == (div_free == "solve")
 
 
 class _WrongPotential(Decomposer):
@@ -427,3 +430,43 @@ def test_complement_residual_fails_on_a_wrong_curl_free_part():
     assert rep["complement_residual"] > 1e-3 and not rep.passed and rep["status"] == "FAIL"
     ok = Decomposer(V, F).decompose(random_tangent_field(V, F)).report
     assert ok["complement_residual"] < 1e-12 and ok.passed
+
+
+class _SmoothCoGradient(Decomposer):
+    """Broken: 1e-5 (10 x the tolerance) of a smooth field of Im JG_E mixed into one harmonic
+    field; its relative curl is about h times that, below any fixed proxy threshold."""
+
+    def _build_harmonic_space(self):
+        s = super()._build_harmonic_space()
+        B = np.asarray(s.basis).copy()
+        E = self.complex.simplices(1)
+        mid = 0.5 * (self._V[E[:, 0]] + self._V[E[:, 1]])
+        u = self.JG_E @ np.sin(np.arctan2(mid[:, 1], mid[:, 0]))
+        B[:, 0] += 1e-5 * u / self.inner_product.norm(u)
+        return HarmonicSpace(B, s.expected_dim, s.expected_source, s.method, s.checks)
+
+
+@pytest.mark.parametrize("div_free", ["complement", "solve"])
+def test_certificate_measures_a_smooth_co_gradient(div_free):
+    """Review finding: a small relative curl is not a small component. A relative adjoint
+    residual above round-off makes the certificate factor L_E and measure it: FAIL in both
+    modes; an exact basis leaves L_E unfactored."""
+    V, F = P.torus(n_major=96, n_minor=48)
+    dcp = _SmoothCoGradient(V, F, div_free=div_free)
+    cert = dcp.certificate
+    assert not cert.passed and cert.found_dim == 1
+    assert 5e-6 < max(cert.range_residuals) < 2e-5            # measured, not a proxy
+    assert dcp.core.ranges[1].factored
+    good = Decomposer(V, F)
+    assert good.certificate.passed and not good.core.ranges[1].factored
+
+
+def test_editing_a_returned_part_does_not_change_the_lazy_potential():
+    V, F = P.torus()
+    v = random_tangent_field(V, F)
+    ref = Decomposer(V, F, div_free="solve").decompose(v).g
+    for res in (Decomposer(V, F).decompose(v), Decomposer(V, F).decompose_many(
+            np.stack([v, 2 * v]))[0]):
+        res.div_free[:] *= 2.0
+        res.curl_free[:] = 0.0
+        np.testing.assert_allclose(res.g, ref, atol=1e-10 * np.abs(ref).max())
