@@ -348,6 +348,17 @@ class OperatorRange(Range):
         return abs(self.adjoint).tocsr()
 
     @cached_property
+    def abs_adjoint_norm(self) -> float:
+        r""":math:`\sqrt{\|\,|A^T M|\,\|_1 \|\,|A^T M|\,\|_\infty}`, an upper bound of the
+        2-norm of :math:`|A^T M|`."""
+        a = self._abs_adjoint
+        if a.nnz == 0:
+            return 0.0
+        rows = float(np.max(a.sum(axis=1)))
+        cols = float(np.max(a.sum(axis=0)))
+        return float(np.sqrt(rows * cols))
+
+    @cached_property
     def solver(self):
         """The factored normal-equation solver (made on first use, timed as ``timing_key``,
         default ``factor_<name>``)."""
@@ -1130,11 +1141,17 @@ class HodgeDecomposer:
         # fail are then the orthogonality (the absorbed remainder against the other parts)
         # and kernel_remainder (its size)
         if comp is not None:
-            # right-hand side and its size before cancellation of the lazy potential, made
-            # now from the block (one product each for the chunk)
+            # right-hand side of the lazy potential, made now from the block (one product
+            # for the chunk), and a bound on its size before cancellation that costs nothing:
+            # | |A^T M| |y| |_2 <= sqrt(|.|_1 |.|_inf) |y|_2 and |y|_2 <= |y|_M / sqrt(min M)
             y = parts[comp.name]
             comp_rhs = comp.adjoint @ y
-            comp_scale = np.linalg.norm(comp._abs_adjoint @ np.abs(y), axis=0)
+            iy = 1 + names.index(comp.name)
+            if ip.diagonal is not None and ip.n:
+                comp_scale = comp.abs_adjoint_norm * np.sqrt(
+                    np.clip(gram[iy, iy], 0.0, None) / float(ip.diagonal.min()))
+            else:
+                comp_scale = np.linalg.norm(comp._abs_adjoint @ np.abs(y), axis=0)
             del y
         checks_time = time.perf_counter() - t
         out = []

@@ -470,3 +470,19 @@ def test_editing_a_returned_part_does_not_change_the_lazy_potential():
         res.div_free[:] *= 2.0
         res.curl_free[:] = 0.0
         np.testing.assert_allclose(res.g, ref, atol=1e-10 * np.abs(ref).max())
+
+
+@pytest.mark.parametrize("size", [1.0, 1e160, 1e-300])
+def test_lazy_g_of_a_curl_free_field_is_round_off(size):
+    """A gradient field's divergence-free part is round-off; its lazy g is solved against the
+    size of C y before cancellation (a bound made from the part's norm), without a
+    SolverError, and is round-off next to g of a generic field of the same size."""
+    V, F = P.torus()
+    dcp = Decomposer(V, F)
+    v = (dcp.G_V @ np.sin(3 * V[:, 0])).reshape(-1, 3) * size
+    res = dcp.decompose(v)
+    ref = dcp.decompose(random_tangent_field(V, F) * size)
+    assert res.report.passed
+    assert np.abs(res.g).max() <= 1e-10 * np.abs(ref.g).max()
+    exact = Decomposer(V, F, div_free="solve").decompose(v)
+    assert np.abs(res.g - exact.g).max() <= 1e-10 * np.abs(ref.g).max()
