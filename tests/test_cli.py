@@ -150,6 +150,30 @@ def test_decompose_json_field_kinds(tmp_path, capsys, kind):
     assert rep["orthogonality_residual"] < 1e-10 and rep["reconstruction_residual"] < 1e-12
 
 
+@pytest.mark.parametrize("mode", ["complement", "solve"])
+def test_decompose_div_free_modes(tmp_path, capsys, mode):
+    """--div-free: both modes give the same parts; the complement mode reports its residual
+    and writes g (solved for the npz) equal to the edge solve's."""
+    V, F = P.torus()
+    path = tmp_path / "t.obj"
+    write_mesh(path, V, F)
+    out = tmp_path / mode
+    rep = run_json(capsys, "decompose", str(path), "--field-kind", "mixed", "--div-free", mode,
+                   "--out", str(out), "--json")
+    assert rep["div_free_from"] == mode and rep["status"] == "PASS"
+    assert ("complement_residual" in rep) == (mode == "complement")
+    if mode == "complement":
+        assert rep["complement_residual"] < 1e-10
+    data = np.load(out / "decomposition.npz")
+    from hodge import Decomposer
+
+    dcp = Decomposer(data["V"], data["F"], div_free="solve")
+    np.testing.assert_allclose((dcp.JG_E @ data["g"]).reshape(-1, 3), data["div_free"],
+                               atol=1e-9 * np.abs(data["input"]).max())
+    with pytest.raises(SystemExit):
+        main(["decompose", str(path), "--div-free", "edge"])
+
+
 def test_decompose_field_file_and_out(tmp_path, capsys):
     import meshio
 
