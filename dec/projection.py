@@ -301,10 +301,12 @@ class OperatorRange(Range):
         :math:`x - \sum_B P_B x - H H^T M x` of the other ranges and the certified harmonic
         space (exact when the ranges and the harmonic space fill the field space, which the
         certificate's dimension count checks). Its normal matrix is then factored only when
-        its potential is asked for (:meth:`potential_of`), and until then the certificate
-        measures a harmonic direction's component in it by the relative adjoint residual
+        its potential is asked for (:class:`LazyPotential`) or when the certificate needs
+        it: if every harmonic direction's relative adjoint residual
         :math:`|A^T M q|_2 / |\,|A^T M|\,|q|\,|_2` (zero exactly when :math:`q \perp`
-        the range). At most one range of a core may be a complement.
+        the range) is at round-off (:data:`COMPLEMENT_FLOOR`) no solve is made, otherwise the
+        range is factored and the components measured (a small relative adjoint residual is
+        not a small component). At most one range of a core may be a complement.
     """
 
     def __init__(self, name: str, A, *, solver: Callable, inner: InnerProduct,
