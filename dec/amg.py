@@ -53,8 +53,6 @@ from dec.solvers import (
     BYTES_PER_ENTRY,
     CONVERGENCE_SLACK,
     BaseFactor,
-    _check_rhs,
-    _check_solution,
     _check_square,
     available_backends,
     default_backend,
@@ -270,20 +268,11 @@ class AMGFactor(BaseFactor):
             return (self._A @ P[0])[None, :]
         return np.ascontiguousarray((self._A @ P.T).T)
 
-    def solve(self, B, floor=None) -> np.ndarray:
-        """:meth:`BaseFactor.solve`; ``floor`` (a number or one per column): stop a column at
-        ``|r| <= rtol * max(|b|, floor)`` instead of ``rtol * |b|`` (for right-hand sides
-        that are zero up to round-off, whose size before cancellation is ``floor``)."""
-        B = _check_rhs(B, self.shape[0])
-        if self.shape[0] == 0:
-            return np.zeros_like(B)
-        X = np.asarray(self._solve(np.ascontiguousarray(B), floor))   # floor per call
-        if X.shape != B.shape:
-            X = X.reshape(B.shape)
-        return _check_solution(X)
-
     def _solve(self, B: np.ndarray, floor=None) -> np.ndarray:
-        r"""Preconditioned CG on every column at once.
+        r"""Preconditioned CG on every column at once (``solve(B, floor=...)``: ``floor``, a
+        number or one per column, stops a column at ``|r| <= rtol * max(|b|, floor)``
+        instead of ``rtol * |b|``, for right-hand sides that are zero up to round-off, whose
+        size before cancellation is ``floor``; passed per call, so thread-safe).
 
         Per iteration: :math:`\alpha = r^T z / p^T A p`, :math:`x \leftarrow x + \alpha p`,
         :math:`r \leftarrow r - \alpha A p`, :math:`z = M r` (one V-cycle),

@@ -388,21 +388,16 @@ class OperatorRange(Range):
             return None
         return getattr(self.solver, "nbytes_if_cheap", None)
 
-    def potential_of(self, y: np.ndarray) -> np.ndarray:
-        """The potential ``p`` of a field ``y`` of this range (``A p = P y``; factors the
-        normal matrix on first use)."""
-        return self._potential(y)[1]
-
-    def adjoint_residual(self, Q: np.ndarray, scale: np.ndarray | None = None, *,
+    def adjoint_residual(self, Q: np.ndarray, *,
                          abs_scale: np.ndarray | None = None) -> np.ndarray:
-        r""":math:`|A^T M q|_2 / |\,|A^T M|\,|s|\,|_2` per column ``q`` of ``Q`` (``s = q``
-        unless ``scale`` is given; ``abs_scale``: ``|s|`` already made): the size of the part
-        of ``q`` this range sees, relative to its size before cancellation; zero exactly when
-        ``q`` is M-orthogonal to the range."""
+        r""":math:`|A^T M q|_2 / |\,|A^T M|\,|s|\,|_2` per column ``q`` of ``Q`` (``|s|`` is
+        ``abs_scale`` when given, else ``|q|``): the size of the part of ``q`` this range
+        sees, relative to its size before cancellation; zero exactly when ``q`` is
+        M-orthogonal to the range."""
         Q = np.asarray(Q, dtype=np.float64)
         num = np.linalg.norm(self.adjoint @ Q, axis=0)
         if abs_scale is None:
-            abs_scale = np.abs(Q if scale is None else scale)
+            abs_scale = np.abs(Q)
         den = np.linalg.norm(self._abs_adjoint @ abs_scale, axis=0)
         return num / np.maximum(den, TINY)
 
@@ -1077,9 +1072,8 @@ class HodgeDecomposer:
             remainder -= h_proj
         del rest
         parts["harmonic"] = h
-        absorb = self.remainder_part if self.harmonic_from == "projection" else None
-        if comp is not None:
-            absorb = None
+        absorb = self.remainder_part if self.harmonic_from == "projection" and comp is None \
+            else None
         if absorb is not None:
             # the remainder (in the complement of the ranges, M-orthogonal to the certified
             # space) joins the part ``absorb``: the parts then sum to x, and the remainder's
@@ -1117,13 +1111,9 @@ class HodgeDecomposer:
             del off
         # |x - sum of the parts| / |x|, the sum including the harmonic projection H c (for
         # "remainder" variants: with h replaced by H c, so the sum is not exact by design)
-        if comp is not None:
-            gap = scratch
+        if comp is not None or absorb is not None:
+            gap = np.empty_like(X) if comp is None else scratch   # scratch: |x| is used up
             np.copyto(gap, X)
-            for p in parts.values():
-                gap -= p
-        elif absorb is not None:
-            gap = X.copy()
             for p in parts.values():
                 gap -= p
         else:

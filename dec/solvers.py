@@ -440,8 +440,10 @@ class BaseFactor(abc.ABC):
             return None
         return self.nbytes
 
-    def solve(self, B) -> np.ndarray:
+    def solve(self, B, **options) -> np.ndarray:
         """Solve ``A X = B`` for a vector ``(n,)`` or a block ``(n, c)`` of right-hand sides.
+        ``options`` go to the backend's ``_solve`` (e.g. ``floor`` of
+        :class:`dec.amg.AMGFactor`; direct backends take none).
 
         Raises
         ------
@@ -453,7 +455,7 @@ class BaseFactor(abc.ABC):
         B = _check_rhs(B, self.shape[0])
         if self.shape[0] == 0:
             return np.zeros_like(B)
-        X = np.asarray(self._solve(np.ascontiguousarray(B)))
+        X = np.asarray(self._solve(np.ascontiguousarray(B), **options))
         if X.shape != B.shape:
             X = X.reshape(B.shape)
         return _check_solution(X)
