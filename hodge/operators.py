@@ -67,11 +67,16 @@ def gradient(V: np.ndarray, F: np.ndarray, n_vertices: int,
     m = len(F)
     # row 3t + c holds the three corners of face t: build CSR directly (no duplicates)
     data = np.ascontiguousarray(g.transpose(0, 2, 1)).reshape(-1)       # [t, c, i]
-    # index arrays made in the dtype scipy keeps (int32 when it fits): no cast copy
-    idx = np.int32 if max(9 * m, n_vertices) < 2 ** 31 - 1 else np.int64
+    idx = _index_dtype(max(9 * m, n_vertices))
     indices = np.broadcast_to(F.astype(idx, copy=False)[:, None, :], (m, 3, 3)).reshape(-1)
     indptr = np.arange(0, 9 * m + 1, 3, dtype=idx)
     return sp.csr_matrix((data, indices, indptr), shape=(3 * m, n_vertices))
+
+
+def _index_dtype(largest: int):
+    """The index dtype scipy keeps for a CSR matrix whose indices reach ``largest`` (int32
+    when it fits): index arrays made in it are not copied by a cast."""
+    return np.int32 if largest < 2 ** 31 - 1 else np.int64
 
 
 def face_mass(V: np.ndarray, F: np.ndarray) -> sp.csr_matrix:
@@ -95,7 +100,7 @@ def curl(sc: SimplicialComplex, V: np.ndarray) -> sp.csr_matrix:
     evec = V[E[:, 1]] - V[E[:, 0]]
     row = np.repeat(np.arange(B.shape[0]), np.diff(B.indptr))
     # each entry (e, t) of B becomes the three columns 3t, 3t + 1, 3t + 2 of row e, in order
-    idx = np.int32 if 3 * max(B.nnz, B.shape[1]) < 2 ** 31 - 1 else np.int64
+    idx = _index_dtype(3 * max(B.nnz, B.shape[1]))
     cols = (3 * B.indices.astype(idx, copy=False)[:, None] + np.arange(3, dtype=idx)).ravel()
     return sp.csr_matrix(((B.data[:, None] * evec[row]).ravel(), cols,
                           3 * B.indptr.astype(idx, copy=False)),
