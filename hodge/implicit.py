@@ -126,6 +126,16 @@ SAMPLE_TARGET = 1e-13
 #: fewer (3 instead of 4, 2 instead of 3 for the samples: the largest single cost of the
 #: harmonic space). The shift changes no output (tests/test_implicit.py).
 RANGE_SHIFT = 1e-12
+#: Relative shift of the curl-free factor (L_phi), smaller than RANGE_SHIFT: one refinement
+#: step then leaves a residual of about 2.4e-14 (2.4e-12 with 1e-12; the wireframe at 1e6
+#: tets), below SAMPLE_TARGET, so every sample of ker H2 takes one L_phi solve instead of
+#: two. L_phi (kernel span(1, phi)) factors with shifts down to 1e-16 on that band, so
+#: 1e-14 is two orders of magnitude from a failed factorisation; L_F is not shifted this
+#: far (it failed at 1e-16 and takes two steps for the samples at 1e-14 as at 1e-12). The
+#: kernel round-off of the potential f grows like eps / shift (it moves f by a constant
+#: and a multiple of phi, which no part sees); tests/test_implicit.py checks that the
+#: parts do not change.
+GRAD_SHIFT = 1e-14
 #: Floor of the surface weights, relative to the mean level-set area per tet: a tet that the
 #: level set barely cuts (a corner within 1e-3 h of a grid vertex holds ~1e-7 of the mean
 #: area) would make the two Laplacians as ill-conditioned as its area is small (refinement
@@ -160,17 +170,39 @@ def _sample_increment(m: int) -> int:
     return max(SAMPLE_STEP, m // 4)
 
 
-def _side_by_side(blocks: list, step: int = 1 << 14) -> np.ndarray:
-    """``np.hstack(blocks)`` by blocks of rows (each row of the result written once:
-    copying block by block into column ranges rewrites every cache line of the result once
-    per block, 4.8 s instead of 0.8 s for 3e6 x 65 in 6 blocks, measured); the list is
-    emptied."""
-    n = blocks[0].shape[0]
-    out = np.empty((n, sum(B.shape[1] for B in blocks)))
-    for r0 in range(0, n, step):
-        np.concatenate([B[r0:r0 + step] for B in blocks], axis=1, out=out[r0:r0 + step])
-    blocks.clear()
+def _times_blocks(blocks: list, coef: np.ndarray) -> np.ndarray:
+    """``np.hstack(blocks) @ coef`` without the concatenated array (each block times its
+    rows of ``coef``)."""
+    out, c0 = None, 0
+    for B in blocks:
+        part = B @ coef[c0:c0 + B.shape[1]]
+        c0 += B.shape[1]
+        if out is None:
+            out = part
+        else:
+            out += part
     return out
+
+
+def _subtract_product(A: sp.csr_matrix, x: np.ndarray, out: np.ndarray) -> None:
+    """``out -= A @ x`` for a CSR ``A`` and C-contiguous float64 ``x`` and ``out`` (2-D),
+    accumulated into ``out`` without the ``A @ x`` temporary (at 1e6 tets a block of 18
+    samples makes it 0.4 GB of fresh memory); ``x`` is negated in place. Falls back to the
+    plain expression if scipy's kernel is not usable."""
+    try:
+        from scipy.sparse import _sparsetools
+        ok = (sp.isspmatrix_csr(A) and x.dtype == out.dtype == A.dtype == np.float64
+              and x.ndim == out.ndim == 2 and x.flags.c_contiguous
+              and out.flags.c_contiguous and A.indptr.dtype == A.indices.dtype
+              and out.shape == (A.shape[0], x.shape[1]) and x.shape[0] == A.shape[1])
+    except ImportError:                                   # pragma: no cover
+        ok = False
+    if not ok:                                            # pragma: no cover
+        out -= A @ x
+        return
+    np.negative(x, out=x)
+    _sparsetools.csr_matvecs(A.shape[0], A.shape[1], x.shape[1], A.indptr, A.indices,
+                             A.data, x.ravel(), out.ravel())
 
 
 class _KernelData(dict):
@@ -367,13 +399,15 @@ class ImplicitDecomposer(HodgeDecomposer):
     def _build_ranges(self):
         ip, backend = self.inner_product, self.backend
 
-        def psd(N):
-            return PSDSolver(N.tocsc(), shift=RANGE_SHIFT, backend=backend)
+        def psd(N, shift=None):
+            return PSDSolver(N.tocsc(), shift=RANGE_SHIFT if shift is None else shift,
+                             backend=backend)
 
         inv = sp.diags(1.0 / self.M)
         return [
             PointwiseRange("normal", self._normal),
-            OperatorRange("curl_free", self.G_phi, inner=ip, solver=psd, potential="f",
+            OperatorRange("curl_free", self.G_phi, inner=ip,
+                          solver=lambda N: psd(N, GRAD_SHIFT), potential="f",
                           residual_scale=True, timings=self.timings,
                           timing_key="factor_grad"),
             OperatorRange("div_free", (inv @ self.C_phi.T).tocsr(), adjoint=self.C_phi,
@@ -520,14 +554,11 @@ class ImplicitDecomposer(HodgeDecomposer):
             C = C @ sla.solve_triangular(R, np.eye(d), lower=True).T
         else:
             C = np.zeros((gram.shape[0], 0))
-        # the samples side by side, back in the unscaled coordinates X = M^(-1/2) Y (one
-        # array: products of the sparse factors with 65 columns at once cost a third of those
-        # with the rounds' blocks of 8-18 columns, and of forming Q)
-        X = _side_by_side(blocks)
-        del blocks
-        X /= sw[:, None]
+        # the samples stay in their rounds' blocks, in the scaled coordinates Y = M^(1/2) X:
+        # the Rayleigh-Ritz products read them row block by row block (no 3k x m copy side
+        # by side, which at 1e6 tets was 1.6 GB of fresh memory and 4 s)
         if d:
-            SL, SM = self._rayleigh_matrices(X)
+            SL, SM = self._rayleigh_matrices(blocks, divide=sw)
             QLQ, MQ = C.T @ SL @ C, C.T @ SM @ C
             QLQ, MQ = 0.5 * (QLQ + QLQ.T), 0.5 * (MQ + MQ.T)
         else:
@@ -540,8 +571,9 @@ class ImplicitDecomposer(HodgeDecomposer):
             # columns of Q with the lowest h^T L_H h, as coefficients of the samples
             cols = evecs[:, :two_g] if self.harmonic_method == "rayleigh" else \
                 np.eye(d)[:, np.argsort(LQ_diag)[:two_g]]
-            H = X @ (C @ cols)
-        del X
+            H = _times_blocks(blocks, C @ cols)
+            H /= sw[:, None]
+        del blocks
         # Rayleigh quotients against the tet volumes, scaled by h^2 (the certificate's count)
         if d:
             rho = sla.eigh(QLQ, MQ, eigvals_only=True)
@@ -553,9 +585,9 @@ class ImplicitDecomposer(HodgeDecomposer):
         def basis() -> np.ndarray:
             if not d:
                 return np.zeros((3 * k, 0))
-            Xb = _side_by_side(self._sample_span()[0])
-            Xb /= sw[:, None]
-            return Xb @ C
+            Qb = _times_blocks(self._sample_span()[0], C)
+            Qb /= sw[:, None]
+            return Qb
 
         return _KernelData({"dim": d, "evals": evals, "evecs": evecs, "rho": rho,
                             "sv_gap": float(s[d] / s[d - 1]) if 0 < d < len(s) else 0.0,
@@ -618,30 +650,59 @@ class ImplicitDecomposer(HodgeDecomposer):
                 "band (the crossing tets, tet_band's default) ")
         return blocks, gram, s, V_, d
 
-    def _rayleigh_matrices(self, Q: np.ndarray, rows: int = 1 << 18):
+    def _rayleigh_matrices(self, Q, rows: int = 1 << 18, divide: np.ndarray | None = None):
         r""":math:`Q^T L_H Q` and :math:`Q^T M_T Q` from the factors of
         :math:`L_H = D^T M_V^{-1} D + C_3^T M_{F^i}^{-1} C_3` (:math:`D = G^T M_T`), the
         tall products taken over blocks of ``rows`` rows (at 1e6 tets :math:`C_3 Q` alone
         is 6e6 x 65 for the 65 samples: 3.1 GB). Every Gram sum is written :math:`B^T B` of
         one weighted block, which numpy computes as a symmetric rank-k update (4x faster
-        than the general product with a weighted copy, measured)."""
-        sMT = np.sqrt(self.mass["M_T"])
-        d = Q.shape[1]
+        than the general product with a weighted copy, measured).
+
+        ``Q`` is an array or a list of blocks of columns (the sampling rounds), never put
+        side by side: each row block of the result is assembled from them; with ``divide``
+        the columns are ``blocks / divide[:, None]`` (the samples are kept scaled by
+        :math:`M^{1/2}`)."""
+        blocks = Q if isinstance(Q, list) else [np.asarray(Q)]
+        widths = [B.shape[1] for B in blocks]
+        d, n = sum(widths), blocks[0].shape[0]
+        MT = self.mass["M_T"]
+        sMT = np.sqrt(MT)
+        inv = None if divide is None else 1.0 / divide
         MQ = np.zeros((d, d))
         DQ = np.zeros((self.G.shape[1], d))
-        for s0 in range(0, len(Q), rows):
-            blk = sMT[s0:s0 + rows, None] * Q[s0:s0 + rows]
+        buf = np.empty((min(rows, n), d))
+        for s0 in range(0, n, rows):
+            s1 = min(s0 + rows, n)
+            blk = buf[: s1 - s0]
+            if len(blocks) == 1:
+                blk[...] = blocks[0][s0:s1]
+            else:
+                np.concatenate([B[s0:s1] for B in blocks], axis=1, out=blk)
+            w = sMT[s0:s1] if inv is None else sMT[s0:s1] * inv[s0:s1]
+            blk *= w[:, None]
             MQ += blk.T @ blk
-            blk *= sMT[s0:s0 + rows, None]
-            DQ += self.G[s0:s0 + rows].T @ blk            # D Q, D = G^T M_T
-        del blk
+            blk *= sMT[s0:s1, None]
+            DQ += self.G[s0:s1].T @ blk            # D Q, D = G^T M_T
+        del blk, buf
         DQ /= np.sqrt(self.mass["M_V"])[:, None]
         QLQ = DQ.T @ DQ
         del DQ
         swF = np.repeat(1.0 / np.sqrt(self.mass["M_Fi"]), 3)
-        for s0 in range(0, self.C_3.shape[0], rows):
-            X = self.C_3[s0:s0 + rows] @ Q
-            X *= swF[s0:s0 + rows, None]
+        nF = self.C_3.shape[0]
+        buf = np.empty((min(rows, nF), d))
+        for s0 in range(0, nF, rows):
+            s1 = min(s0 + rows, nF)
+            Cb = self.C_3[s0:s1]
+            if inv is not None:                # C_3 diag(1 / divide), on the row block's copy
+                if np.shares_memory(Cb.data, self.C_3.data):
+                    Cb = Cb.copy()
+                Cb.data *= inv[Cb.indices]
+            X = buf[: s1 - s0]
+            c0 = 0
+            for B, w in zip(blocks, widths, strict=True):
+                X[:, c0:c0 + w] = Cb @ B
+                c0 += w
+            X *= swF[s0:s1, None]
             QLQ += X.T @ X
         return 0.5 * (QLQ + QLQ.T), 0.5 * (MQ + MQ.T)
 
@@ -689,7 +750,7 @@ class ImplicitDecomposer(HodgeDecomposer):
             # samples need: measured residuals 1.5e-8, 3e-12, 1.9e-14, 1.9e-14)
             x = r.solver.solve(item[0], scale=item[1], target=SAMPLE_TARGET)
             item[0] = None
-            Z -= r.A @ x
+            _subtract_product(r.A, x, Z)                  # Z -= A x, no temporary
             del x
         # the normal part, removed in place, one component at a time
         u = Z.reshape(len(self.T), 3, -1)

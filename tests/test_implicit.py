@@ -560,15 +560,19 @@ def test_rayleigh_matrices_match_the_assembled_L_H(default):
 
 
 def test_range_shift_changes_no_output(default, monkeypatch):
-    """The range factors are shifted by RANGE_SHIFT = 1e-12 (one refinement step fewer per
-    L_F solve than PSDSolver's default 1e-10): the refinement converges to the same
-    solution, so the parts, ker H2, the harmonic space and the Rayleigh quotients do not
-    depend on it. Measured on the torus and genus-2 default bands: parts within 1e-13 of
-    max |v|, 1 - cos < 1e-14."""
+    """The range factors are shifted by RANGE_SHIFT = 1e-12 (L_F: one refinement step fewer
+    per solve than PSDSolver's default 1e-10) and GRAD_SHIFT = 1e-14 (L_phi: one step per
+    sample of ker H2 instead of two): the refinement converges to the same solution, so the
+    parts, ker H2, the harmonic space and the Rayleigh quotients do not depend on them.
+    Measured on the torus and genus-2 default bands: parts within 1e-13 of max |v|,
+    1 - cos < 1e-14; on the wireframe at 3e5 tets GRAD_SHIFT 1e-14 against 1e-12: parts
+    within 1.3e-12, Ritz values within 3e-12 relative, 1 - cos 1.6e-15."""
     from hodge import implicit as implicit_module
 
     assert implicit_module.RANGE_SHIFT == 1e-12
+    assert implicit_module.GRAD_SHIFT == 1e-14
     monkeypatch.setattr(implicit_module, "RANGE_SHIFT", 1e-10)
+    monkeypatch.setattr(implicit_module, "GRAD_SHIFT", 1e-10)
     other = ImplicitDecomposer(default.band)
     res = other.decompose(default.v)
     top = np.abs(default.v).max()
@@ -583,6 +587,33 @@ def test_range_shift_changes_no_output(default, monkeypatch):
     # and the default is what makes the divergence-free solves one step shorter
     assert default.res.report["refinement_steps"]["rot"] < \
         res.report["refinement_steps"]["rot"]
+
+
+def test_grad_shift_makes_the_samples_one_step(default):
+    """With GRAD_SHIFT the L_phi solves of the ker H2 samples stop after one refinement
+    step (their residual target SAMPLE_TARGET is reached at once), the L_F ones after two;
+    the residual each reached is below SAMPLE_TARGET (the solver raises above its rtol)."""
+    from hodge import implicit as implicit_module
+
+    dcp = ImplicitDecomposer(default.band)
+    seen = {}
+    for name in ("curl_free", "div_free"):
+        solver = dcp.range_solver(name)
+        orig = solver.solve
+
+        def spy(b, scale=None, target=None, _orig=orig, _solver=solver, _name=name):
+            x = _orig(b, scale=scale, target=target)
+            if target == implicit_module.SAMPLE_TARGET:
+                seen.setdefault(_name, []).append((_solver.last_steps,
+                                                   _solver.last_residual))
+            return x
+
+        solver.solve = spy
+    assert dcp._kernel["dim"] == default.dcp._kernel["dim"]
+    assert seen["curl_free"] and {s for s, _ in seen["curl_free"]} == {1}
+    assert seen["div_free"] and {s for s, _ in seen["div_free"]} == {2}
+    for name in seen:
+        assert max(r for _, r in seen[name]) <= implicit_module.SAMPLE_TARGET
 
 
 def test_rayleigh_count_is_measured_over_all_of_ker_H2(default, monkeypatch):
