@@ -843,6 +843,31 @@ class SingularSPDSolver(_FactorMemory):
         return self._centre(x)
 
 
+def _residual(A: sp.csr_matrix, x: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """``out = b - A @ x`` written into ``out`` (C-contiguous, the shape of ``b``) without
+    an ``A @ x`` temporary (scipy's CSR kernel accumulates into ``out``); the plain
+    expression where that kernel does not apply."""
+    try:
+        from scipy.sparse import _sparsetools
+        ok = (sp.isspmatrix_csr(A) and A.dtype == x.dtype == out.dtype == np.float64
+              and A.indptr.dtype == A.indices.dtype and x.flags.c_contiguous
+              and out.flags.c_contiguous and out.shape == b.shape)
+    except ImportError:                                   # pragma: no cover
+        ok = False
+    if not ok:                                            # pragma: no cover
+        np.subtract(b, A @ x, out=out)
+        return
+    out.fill(0.0)
+    cols = 1 if x.ndim == 1 else x.shape[1]
+    if x.ndim == 1:
+        _sparsetools.csr_matvec(A.shape[0], A.shape[1], A.indptr, A.indices, A.data, x,
+                                out)
+    else:
+        _sparsetools.csr_matvecs(A.shape[0], A.shape[1], cols, A.indptr, A.indices, A.data,
+                                 x.ravel(), out.ravel())
+    np.subtract(b, out, out=out)
+
+
 class PSDSolver(_FactorMemory):
     r"""Minimum-residual solves of :math:`A x = b` for a sparse symmetric positive
     *semi*-definite ``A`` with an unknown (small) kernel and a consistent right-hand side
@@ -902,14 +927,22 @@ class PSDSolver(_FactorMemory):
         nb = colnorm(b)
         if scale is not None:
             nb = np.maximum(nb, np.asarray(scale, dtype=np.float64))
-        x = np.zeros_like(b)
-        r = b.copy()
+        # x and the residual r are the only arrays of b's size made here (written in place
+        # every step: at 1e6 tets a block of samples is 0.2-0.4 GB, and fresh memory costs
+        # more to touch than the arithmetic); the first step solves with b itself
+        x = np.empty_like(b, order="C")
+        r = np.empty_like(x)
         step = 0
         prev = np.inf
         while True:
             step += 1
-            x += self._factor.solve(r)
-            np.subtract(b, self._A @ x, out=r)
+            dx = self._factor.solve(b if step == 1 else r)
+            if step == 1:
+                x[...] = dx
+            else:
+                x += dx
+            del dx
+            _residual(self._A, x, b, r)                       # r = b - A x, in place
             # relative to |b| (not a backward error against |A| |x|: x carries kernel
             # round-off amplified by 1/delta, which would make such a test lax)
             res = float(np.max(colnorm(r) / np.where(nb > 0, nb, 1.0)))

@@ -143,6 +143,30 @@ def test_psd_solver_unknown_kernel_min_norm():
         PSDSolver(L, max_steps=5).solve(b + 1.0)
 
 
+def test_psd_solver_blocks_layouts_and_input_untouched():
+    """The in-place refinement (x and the residual written into two arrays, the residual
+    accumulated by scipy's CSR kernel) gives, for a block of right-hand sides in C or
+    Fortran order or a strided view, the solutions of the columns one by one up to the
+    kernel (the constants: a block may take another number of steps, and each step adds
+    kernel round-off amplified by 1/shift), and leaves b unchanged."""
+    from dec.solvers import PSDSolver
+
+    _, F = P.torus(n_major=10, n_minor=6)
+    L = graph_laplacian(SimplicialComplex(F))
+    rng = np.random.default_rng(5)
+    B = L @ rng.standard_normal((L.shape[0], 5))
+    s = PSDSolver(L)
+    single = np.column_stack([s.solve(B[:, j]) for j in range(5)])
+    for rhs in (B, np.asfortranarray(B), np.repeat(B, 2, axis=1)[:, ::2]):
+        keep = rhs.copy()
+        X = s.solve(rhs)
+        assert X.flags.c_contiguous and X.shape == rhs.shape
+        np.testing.assert_array_equal(rhs, keep)
+        assert np.linalg.norm(L @ X - rhs) / np.linalg.norm(rhs) < 1e-12
+        D = (X - single) - (X - single).mean(axis=0)
+        assert np.abs(D).max() < 1e-10 * np.abs(single).max()
+
+
 # ----------------------------------------------------------------------------- the registry
 def spd_matrix():
     sc = SimplicialComplex(P.torus(n_major=8, n_minor=5)[1])
