@@ -47,6 +47,10 @@ def run_case(faces: int, n_fields: int, n_sequential: int, chunk_size) -> dict:
     from hodge import Decomposer
     from hodge import operators as ops
 
+    # the compiled passes of dec.kernels (numba) are compiled once per installation and
+    # cached on disk; a small warm-up loads them, so that the timings below do not include it
+    Vw, Fw = P.torus(n_major=16, n_minor=8)
+    Decomposer(Vw, Fw).decompose_many(np.zeros((2, len(Fw), 3)))
     rss = {"start": _rss()}
     n_minor = max(4, int(round(math.sqrt(faces / 4))))
     V, F = P.torus(n_major=2 * n_minor, n_minor=n_minor)

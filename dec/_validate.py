@@ -108,19 +108,32 @@ def as_field(a, name: str, rows: int, width: int | None = None, *,
     shape (12, 3) (one vector per face), got (3, 12)``, and the first bad element, e.g.
     ``field has NaN or inf (first at face 7)``.
     """
+    arr = check_field_shape(a, name, rows, width, what=what)
+    out = np.array(arr, dtype=np.float64, copy=True)
+    require_finite(out, name, what=what)
+    return out
+
+
+def check_field_shape(a, name: str, rows: int, width: int | None = None, *,
+                      what: str = "face") -> np.ndarray:
+    """``np.asarray(a)`` (no copy) after :func:`as_field`'s dtype and shape checks, with the
+    same messages; finiteness is left to the caller (:func:`require_finite`)."""
     arr = np.asarray(a)
     _require_real(arr, name)
     shape = (rows,) if width is None else (rows, width)
     if arr.shape != shape:
         per = f"one value per {what}" if width is None else f"one vector per {what}"
         raise ValueError(f"{name} must have shape {shape} ({per}), got {arr.shape}")
-    out = np.array(arr, dtype=np.float64, copy=True)
+    return arr
+
+
+def require_finite(out: np.ndarray, name: str, *, what: str = "face") -> None:
+    """Raise ``ValueError`` naming the first row of ``out`` with a NaN or inf."""
     bad = ~np.isfinite(out)
     if bad.ndim == 2:
         bad = bad.any(axis=1)
     if bad.any():
         raise ValueError(f"{name} has NaN or inf (first at {what} {int(np.argmax(bad))})")
-    return out
 
 
 def as_values(a, name: str, rows: int) -> np.ndarray:

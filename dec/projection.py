@@ -52,6 +52,7 @@ from typing import Any
 import numpy as np
 import scipy.sparse as sp
 
+from dec import kernels
 from dec.geometry import TINY, power_of_two_unit
 
 __all__ = [
@@ -61,6 +62,7 @@ __all__ = [
     "MANY_CHUNK_BYTES",
     "MANY_CHUNK_MAX",
     "ORTHOGONALITY_TOL",
+    "BlockPool",
     "Check",
     "HarmonicCertificate",
     "HarmonicSpace",
@@ -99,11 +101,15 @@ PROBE_COUNT = 4
 #: Relative eigenvalue of the Gram matrix under which supplied columns count as dependent.
 GRAM_RANK_TOL = 1e-10
 #: Bytes of one block of fields in :meth:`HodgeDecomposer.decompose_many` (the default chunk
-#: size is this over the bytes of one field): 32 MiB, glibc's largest allocation served from
-#: (and returned to) the reused heap; a larger block is a fresh mapping whose first touch
-#: cost 0.1-0.6 s per 120 MB here, which made blocks of 5 fields at 1e6 faces slower per
-#: field than single fields. So: 8 fields at 1e5 faces, 1 at 1e6.
-MANY_CHUNK_BYTES = 1 << 25
+#: size is this over the bytes of one field): 256 MiB, so 8 fields (the cap) up to 1e6
+#: faces, 1 at 1e7. Blocks this large are fresh mappings whose first touch cost 0.1-0.6 s
+#: per 120 MB here; the :class:`BlockPool` hands the same blocks out again from chunk to
+#: chunk, so only the first chunk pays it.
+MANY_CHUNK_BYTES = 1 << 28
+#: Bytes of the row block of one ``(n, k)`` array in the fused passes over a block of fields
+#: (:func:`_complement_pass`, :func:`stack_columns`): the seven or so arrays of one step
+#: stay in the 4 MiB L2 cache here, so each block is read from memory once per pass.
+FUSED_BYTES = 1 << 18
 #: Most fields per block solve of :meth:`HodgeDecomposer.decompose_many` (at 1e5 faces,
 #: blocks of 4 to 32 fields measured the same time per field within the noise of a loaded
 #: machine; larger blocks only cost memory).
@@ -361,6 +367,17 @@ class OperatorRange(Range):
         return float(np.sqrt(rows * cols))
 
     @cached_property
+    def schur_weights(self) -> np.ndarray:
+        r""":math:`\omega = |A^T M|^T (|A^T M|\,\mathbf{1})`: by Cauchy-Schwarz on each row,
+        :math:`(\sum_t a_t |s_t|)^2 \le (\sum_t a_t)(\sum_t a_t s_t^2)`, so
+        :math:`|\,|A^T M|\,|s|\,|_2^2 \le \sum_t \omega_t s_t^2`: the size of
+        :math:`A^T M s` before cancellation bounded by one weighted sum of squares instead
+        of a product with :math:`|A^T M|` (within a factor 1.1-1.3 for smooth and random
+        fields: only the spread of :math:`|s|` over a row's support is lost)."""
+        a = self._abs_adjoint
+        return np.asarray(a.T @ (a @ np.ones(a.shape[1]))).reshape(-1)
+
+    @cached_property
     def solver(self):
         """The factored normal-equation solver (made on first use, timed as ``timing_key``,
         default ``factor_<name>``)."""
@@ -402,7 +419,7 @@ class OperatorRange(Range):
         return num / np.maximum(den, TINY)
 
     def _potential(self, x, floor: bool = False):
-        b = self.adjoint @ x
+        b = sparse_times(self.adjoint, x)
         if self.residual_scale == "lazy":      # computed by the solver only if it needs it
             scale = lambda: np.linalg.norm(self._abs_adjoint @ np.abs(x), axis=0)  # noqa: E731
             if floor:
@@ -601,13 +618,19 @@ class HodgeReport(Mapping):
 class LazyPotential:
     """The potential of a complement range's part, solved when first asked for:
     ``transform(unit * p)`` with ``N p = b``, ``b = A^T M y`` (``y`` the part in the units of
-    the solve, ``b`` computed when the part is, so that editing the returned part does not
-    change the potential; ``unit`` the field's power-of-two unit; ``transform`` maps the
-    potential to the result's layout and units, set by the variant's ``_make_result``)."""
+    the solve; ``unit`` the field's power-of-two unit; ``transform`` maps the potential to
+    the result's layout and units, set by the variant's ``_make_result``).
+
+    ``rhs`` is ``b`` itself, or a callable returning ``(b, scale)`` made on first access
+    (the core's: :math:`A^T M (x - H c)` from the decomposer's private copy of the field,
+    equal to :math:`A^T M y` because the other ranges are M-orthogonal to this one, so that
+    editing a returned part in place does not change the potential and nothing is computed
+    for a potential never read); ``scale`` is the size of ``b`` before cancellation for the
+    solver's residual check."""
 
     __slots__ = ("range", "rhs", "scale", "transform", "unit")
 
-    def __init__(self, rng: OperatorRange, rhs: np.ndarray, unit: float,
+    def __init__(self, rng: OperatorRange, rhs, unit: float,
                  transform: Callable | None = None, scale: float | None = None) -> None:
         self.range, self.rhs, self.unit, self.transform = rng, rhs, float(unit), transform
         self.scale = scale
@@ -620,9 +643,13 @@ class LazyPotential:
                               (lambda p: transform(first(p))), scale=self.scale)
 
     def resolve(self) -> np.ndarray:
-        b = np.ascontiguousarray(self.rhs)
+        if callable(self.rhs):
+            b, scale = self.rhs()
+        else:
+            b, scale = self.rhs, self.scale
+        b = np.ascontiguousarray(b)
         solver = self.range.solver
-        p = solver.solve(b) if self.scale is None else solver.solve(b, scale=self.scale)
+        p = solver.solve(b) if scale is None else solver.solve(b, scale=scale)
         if self.unit != 1.0:
             p = p * self.unit
         return p if self.transform is None else self.transform(p)
@@ -700,6 +727,35 @@ class ProjectionCore:
             raise ValueError(f"at most one complement range, got {[r.name for r in comp]}")
         #: The range whose part is the complement of the others (or None).
         self.complement_range = comp[0] if comp else None
+
+    def _norm_weights(self, solved: Sequence[OperatorRange]) -> np.ndarray:
+        """``(n, 1 + len(solved))``: the diagonal of M and each range's
+        :attr:`~OperatorRange.schur_weights` (made once): ``weights.T @ x**2`` gives
+        :math:`|x|_M^2` and the complement residual's scales."""
+        key = tuple(r.name for r in solved)
+        cache = self.__dict__.setdefault("_norm_weight_cache", {})
+        if key not in cache:
+            cols = [self.inner.diagonal] + [r.schur_weights for r in solved]
+            W = np.empty((self.inner.n, len(cols)))
+            for i, col in enumerate(cols):
+                W[:, i] = col
+            cache[key] = W
+        return cache[key]
+
+    def _weighted_basis(self, Hd: np.ndarray) -> np.ndarray:
+        """``M H`` of a dense harmonic basis (made once; ``(M H)^T y = H^T M y``)."""
+        cache = self.__dict__.get("_weighted_basis_cache")
+        if cache is None or cache[0] is not Hd:
+            cache = self.__dict__["_weighted_basis_cache"] = (Hd, self.inner.apply(Hd))
+        return cache[1]
+
+    def _adjoint_basis(self, r: OperatorRange, Hd: np.ndarray) -> np.ndarray:
+        """``A^T M H`` of a range and a dense harmonic basis (made once, potential-sized)."""
+        cache = self.__dict__.setdefault("_adjoint_basis_cache", {})
+        hit = cache.get(r.name)
+        if hit is None or hit[0] is not Hd:
+            hit = cache[r.name] = (Hd, np.asarray(r.adjoint @ Hd))
+        return hit[1]
 
     def project_ranges(self, x: np.ndarray) -> tuple[dict, dict]:
         """``({name: P x}, {potential name: potential})`` (vector or columns) of the ranges
@@ -894,6 +950,12 @@ class HodgeDecomposer:
         raise KeyError(f"no operator range {name!r}; ranges: "
                        f"{[r.name for r in self.core.ranges]}")
 
+    @cached_property
+    def block_pool(self) -> BlockPool:
+        """The :class:`BlockPool` of :meth:`decompose_many` (``block_pool.clear()`` returns
+        the memory of the blocks it keeps once no result uses them)."""
+        return BlockPool()
+
     def _harmonic_matrix(self) -> np.ndarray:
         """``(n, d)`` M-orthonormal certified harmonic basis."""
         return self._certified[0]
@@ -920,8 +982,11 @@ class HodgeDecomposer:
     # -- the decomposition
     def decompose(self, v):
         """Decompose one field; returns the variant's :class:`HodgeDecomposition`."""
-        x, info = self._prepare_field(v)
-        return self._decompose_block([x], [info])[0]
+        try:
+            X, infos, tops = self._prepare_block([v])
+        except _FieldError as exc:
+            raise exc.error from None
+        return self._decompose_block(X, infos, tops=tops)[0]
 
     def decompose_many(self, fields, *, chunk_size: int | None = None):
         r"""Decompose many fields on this discretisation with multi-right-hand-side solves.
@@ -974,21 +1039,49 @@ class HodgeDecomposer:
 
     def _iter_many(self, fields, chunk_size):
         chunk = self.many_chunk_size(chunk_size)
+        buf, first = [], 0
+        for v in fields:
+            buf.append(v)
+            if len(buf) == chunk:
+                yield from self._many_block(fields, buf, first)
+                first += len(buf)
+                buf = []
+        if buf:
+            yield from self._many_block(fields, buf, first)
+
+    def _many_block(self, fields, buf: list, first: int) -> list:
+        """The results of the fields ``buf`` (``first``: the index of the first one)."""
+        pool = self.block_pool
+        try:
+            X, infos, tops = self._prepare_block(buf, pool.take)
+        except _FieldError as exc:
+            i = first + exc.index
+            if i == 0:
+                self._refuse_single_field(fields)
+            raise ValueError(f"field {i} of the stack: {exc.error}") from exc.error
+        del buf[:]                 # the raw fields are no longer needed (an iterator's frames)
+        return self._decompose_block(X, infos, batch=True, tops=tops, alloc=pool.take)
+
+    def _prepare_block(self, fields: Sequence,
+                       alloc: Callable = np.empty) -> tuple[np.ndarray, list[dict], Any]:
+        """The prepared fields as the columns of one ``(n, k)`` C-order block (what sparse
+        products and a factor's block solve read), their report entries, and each field's
+        largest absolute entry (or None: the core measures it). A field the variant refuses
+        raises :class:`_FieldError` with its index in ``fields``.
+
+        This default prepares each field with ``_prepare_field`` and interleaves them in
+        row blocks that stay in cache (a column written into a C-order block of ``k``
+        columns touches every cache line of it: ``k`` passes instead of one); variants may
+        override it to prepare the whole block in one pass (:class:`hodge.Decomposer`)."""
         xs, infos = [], []
         for i, v in enumerate(fields):
             try:
                 x, info = self._prepare_field(v)
             except ValueError as exc:
-                if i == 0:
-                    self._refuse_single_field(fields)
-                raise ValueError(f"field {i} of the stack: {exc}") from exc
+                raise _FieldError(i, exc) from exc
             xs.append(x)
             infos.append(info)
-            if len(xs) == chunk:
-                yield from self._decompose_block(xs, infos, batch=True)
-                xs, infos = [], []
-        if xs:
-            yield from self._decompose_block(xs, infos, batch=True)
+        return stack_columns(xs, alloc), infos, None
 
     def _refuse_single_field(self, fields) -> None:
         """Raise a clear error when ``fields`` is one field rather than a stack of them."""
@@ -1006,10 +1099,11 @@ class HodgeDecomposer:
                          f"got one field of shape {fields.shape}: use decompose(v), or pass "
                          "v[None] for a stack of one")
 
-    def _decompose_block(self, xs: list[np.ndarray], infos: list[dict], *,
-                         batch: bool = False) -> list:
-        r"""The decompositions of the prepared fields ``xs`` (1-D, length ``n``), solved as
-        the columns of one ``(n, k)`` block; one result per field, in order.
+    def _decompose_block(self, X: np.ndarray, infos: list[dict], *, batch: bool = False,
+                         tops=None, alloc: Callable = np.empty) -> list:
+        r"""The decompositions of the prepared fields, the columns of the ``(n, k)`` block
+        ``X`` (C order; ``tops``: each field's largest absolute entry, or None); one result
+        per field, in order.
 
         Per field ``x`` (vectorised over the block): range parts and potentials, harmonic
         coefficients :math:`c = H^T M x`, :math:`h` (projection :math:`H c`, or remainder
@@ -1020,35 +1114,82 @@ class HodgeDecomposer:
         Everything stays in the ``(n, k)`` layout of the solves (what a sparse product and a
         factor's block solve read and write), and each result's arrays are columns of the
         chunk's blocks (views, strided for ``k > 1``): at 1e6 faces a transposing copy of a
-        block of 5 fields cost about 0.1 s, as much as a sparse product."""
+        block of 5 fields cost about 0.1 s, as much as a sparse product. With a complement
+        range and a diagonal inner product the complement part and every check are made in
+        one pass over row blocks that stay in cache (:func:`_complement_pass`)."""
         core = self.core
-        H = self._harmonic_matrix()                     # factors and basis, made once
-        cert = self.certificate
-        k = len(xs)
-        n = core.inner.n
-        if k > 1:
-            X = np.empty((n, k))
-            for j, x in enumerate(xs):
-                X[:, j] = x
-        else:
-            X = xs[0].reshape(n, 1)
+        H = self._harmonic_matrix()          # factors, basis and certificate, made once
+        n, k = X.shape
+        xs = [X[:, j] for j in range(k)]
         # each field in units of a power of two near its largest entry (an exact scaling,
         # undone on the outputs): squared norms and Gram sums neither overflow (a field of
         # 1e160 gave NaN residuals) nor underflow (one of 1e-300 gave vacuous zeros)
-        top = np.maximum(X.max(axis=0), -X.min(axis=0)) if n else np.zeros(k)
+        if tops is None:
+            tops = np.maximum(X.max(axis=0), -X.min(axis=0)) if n else np.zeros(k)
+        top = np.asarray(tops, dtype=np.float64)
         unit = np.ones(k)
         big = (top > 0) & ((top > 2.0 ** 64) | (top < 2.0 ** -64))
         if big.any():
             # 2^(e-1) <= top < 2^e: always finite, even for top near the float64 maximum
             unit[big] = power_of_two_unit(top[big])
             X = X / unit
-        with self._timed("solve"):
-            parts, pots = core.project_ranges(X)
-        self.timings["solve"] /= k
-        t = time.perf_counter()
         ip = core.inner
         d = H.shape[1]
-        coeffs = ip.inner(H, X) if d else np.zeros((0, k))
+        comp = core.complement_range
+        fast = comp is not None and ip.diagonal is not None and all(
+            isinstance(r, OperatorRange) and r.potential is not None
+            for r in core.ranges if r is not comp)
+        compiled = fast and _compiled_pass(core, H, k)
+        with self._timed("solve"):
+            if compiled:           # the solved part A p is made in the compiled pass
+                (r,) = [r for r in core.ranges if r is not comp]
+                parts, pots = {}, {r.potential: r._potential(X)[1]}
+            else:
+                parts, pots = core.project_ranges(X)
+        self.timings["solve"] /= k
+        t = time.perf_counter()
+        if not d:
+            coeffs = np.zeros((0, k))
+        elif compiled:
+            coeffs = core._weighted_basis(_dense_basis(H)).T @ X     # one product: H^T M x
+        else:
+            coeffs = ip.inner(H, X)
+        if fast:
+            fused = _complement_pass(core, X, parts, pots, H, coeffs, alloc, compiled)
+            remainder, absorb, names = None, None, list(fused.parts)
+            parts = fused.parts
+            pots[comp.potential] = None
+            ortho, nx = fused.ortho, fused.nx
+            den = np.where(nx > 0, nx, 1.0)
+            off_norm = np.sqrt(np.einsum("ij,ij->j", fused.cy, fused.cy))
+            kernel = off_norm / den
+            recon, complement_res = fused.recon, fused.complement_res
+            comp_rhs, comp_scale = fused.comp_rhs, None
+        else:
+            (parts, pots, remainder, absorb, names, ortho, nx, den, off_norm, recon, kernel,
+             complement_res, comp_rhs, comp_scale) = self._block_checks(X, parts, pots, H,
+                                                                        coeffs)
+        solved = [r for r in core.ranges if not isinstance(r, PointwiseRange)
+                  and (r is not comp or r.factored)]
+        solvers = {r.name: {"backend": r.backend, "nbytes": r.nbytes,
+                            **_iteration_info(getattr(r, "solver", None))} for r in solved}
+        # note: with the remainder absorbed (``remainder_part``) the parts sum to x by
+        # construction and reconstruction_residual is round-off only; the checks that can
+        # fail are then the orthogonality (the absorbed remainder against the other parts)
+        # and kernel_remainder (its size)
+        checks_time = time.perf_counter() - t
+        return self._block_results(X, xs, infos, parts, pots, remainder, absorb, names,
+                                   ortho, den, off_norm, recon, kernel, complement_res,
+                                   comp_rhs, comp_scale, coeffs, unit, solved, solvers,
+                                   checks_time, batch)
+
+    def _block_checks(self, X, parts, pots, H, coeffs):
+        """The complement part (if any), the harmonic part and every check of a block,
+        block-wide passes (the general path: any inner product, any ``harmonic_from``)."""
+        core = self.core
+        ip = core.inner
+        k = X.shape[1]
+        d = H.shape[1]
         h_proj = H @ coeffs if d else np.zeros_like(X)
         # x - sum of the range parts, accumulated in place (every new block of a large chunk
         # is fresh memory, whose first touch costs more than the arithmetic)
@@ -1124,14 +1265,7 @@ class HodgeDecomposer:
             kernel = off_norm / den
         else:
             kernel = np.sqrt(np.clip(ip.inner_columns(remainder, remainder), 0.0, None)) / den
-        solved = [r for r in core.ranges if not isinstance(r, PointwiseRange)
-                  and (r is not comp or r.factored)]
-        solvers = {r.name: {"backend": r.backend, "nbytes": r.nbytes,
-                            **_iteration_info(getattr(r, "solver", None))} for r in solved}
-        # note: with the remainder absorbed (``remainder_part``) the parts sum to x by
-        # construction and reconstruction_residual is round-off only; the checks that can
-        # fail are then the orthogonality (the absorbed remainder against the other parts)
-        # and kernel_remainder (its size)
+        comp_rhs = comp_scale = None
         if comp is not None:
             # right-hand side of the lazy potential, made now from the block (one product
             # for the chunk), and a bound on its size before cancellation that costs nothing:
@@ -1145,7 +1279,17 @@ class HodgeDecomposer:
             else:
                 comp_scale = np.linalg.norm(comp._abs_adjoint @ np.abs(y), axis=0)
             del y
-        checks_time = time.perf_counter() - t
+        return (parts, pots, remainder, absorb, names, ortho, nx, den, off_norm, recon, kernel,
+                complement_res, comp_rhs, comp_scale)
+
+    def _block_results(self, X, xs, infos, parts, pots, remainder, absorb, names, ortho, den,
+                       off_norm, recon, kernel, complement_res, comp_rhs, comp_scale, coeffs,
+                       unit, solved, solvers, checks_time, batch) -> list:
+        """One result per column of the block (views of its columns, in the field's units)."""
+        n, k = X.shape
+        ip, cert = self.core.inner, self.certificate
+        comp = self.core.complement_range
+        d = coeffs.shape[0]
         out = []
         for j in range(k):
             t = time.perf_counter()
@@ -1165,10 +1309,13 @@ class HodgeDecomposer:
             # relative checks of the variant on the field in its units
             details.update(self._report_details(X[:, j], parts_j, parts_j["harmonic"]))
             if comp is not None:
-                # the complement range's potential, solved on first access (its factor too)
-                # from A^T M y made now: a returned part edited in place does not change it
-                pots_j[comp.potential] = LazyPotential(comp, comp_rhs[:, j], unit[j],
-                                                       scale=float(comp_scale[j]))
+                # the complement range's potential, solved on first access (its factor too),
+                # from A^T M y made now or from the private copy of x: a returned part
+                # edited in place does not change it
+                rhs = comp_rhs(j) if callable(comp_rhs) else comp_rhs[:, j]
+                pots_j[comp.potential] = LazyPotential(
+                    comp, rhs, unit[j], scale=None if comp_scale is None else
+                    float(comp_scale[j]))
             if unit[j] != 1.0:                  # back to the field's units
                 u = unit[j]
                 parts_j = {name: p * u for name, p in parts_j.items()}
@@ -1193,6 +1340,289 @@ class HodgeDecomposer:
                 details=details)
             out.append(self._make_result(parts_j, pots_j, rem_j, report, x))
         return out
+
+
+class BlockPool:
+    """Blocks of fields reused from chunk to chunk of :meth:`HodgeDecomposer.decompose_many`.
+
+    A fresh block of more than 32 MiB is a new memory mapping: its first touch costs the
+    kernel's page faults and zeroing (and, with transparent huge pages, sometimes
+    compaction), measured at half the time of a chunk of 8 fields at 1e6 faces. A block is
+    handed out again only when nothing but the pool refers to it: a result's parts are views
+    whose base is the block, so while a result (or any view of its arrays) is alive its block
+    is not reused. At most :attr:`per_shape` blocks of each shape are kept (others are
+    allocated as usual); :meth:`clear` drops them."""
+
+    per_shape = 6
+
+    def __init__(self) -> None:
+        import threading
+
+        self._blocks: dict[tuple, list[np.ndarray]] = {}
+        self._lock = threading.Lock()
+
+    def take(self, shape) -> np.ndarray:
+        """A C-order float64 block of ``shape`` (contents undefined)."""
+        import sys
+
+        shape = tuple(int(s) for s in shape)
+        with self._lock:
+            blocks = self._blocks.setdefault(shape, [])
+            for i in range(len(blocks)):
+                # 2: the pool's list and getrefcount's argument; any view adds its base
+                if sys.getrefcount(blocks[i]) <= 2:
+                    return blocks[i]
+            out = np.empty(shape)
+            if len(blocks) < self.per_shape:
+                blocks.append(out)
+            return out
+
+    def clear(self) -> None:
+        """Forget every block (the memory of those no result uses is returned)."""
+        with self._lock:
+            self._blocks.clear()
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the blocks kept."""
+        return int(sum(b.nbytes for lst in self._blocks.values() for b in lst))
+
+
+class _FieldError(ValueError):
+    """A field of a block that the variant refuses: its index in the block and the error."""
+
+    def __init__(self, index: int, error: ValueError) -> None:
+        super().__init__(str(error))
+        self.index, self.error = index, error
+
+
+def rows_per_block(k: int) -> int:
+    """Rows of a ``(n, k)`` array per step of a fused pass (:data:`FUSED_BYTES` of it)."""
+    return max(256, FUSED_BYTES // (8 * max(int(k), 1)))
+
+
+def stack_columns(xs: Sequence[np.ndarray], alloc: Callable = np.empty) -> np.ndarray:
+    """The 1-D arrays ``xs`` (equal lengths) as the columns of one ``(n, k)`` C-order block,
+    interleaved row block by row block (each block written once, from cache); one array
+    gives a ``(n, 1)`` view of it."""
+    if len(xs) == 1:
+        return np.asarray(xs[0]).reshape(-1, 1)
+    n, k = len(xs[0]), len(xs)
+    X = alloc((n, k))
+    step = rows_per_block(k)
+    for lo in range(0, n, step):
+        blk = X[lo:lo + step]
+        for j, x in enumerate(xs):
+            blk[:, j] = x[lo:lo + step]
+    return X
+
+
+@dataclass
+class _ComplementChecks:
+    """What :func:`_complement_pass` returns for a block of ``k`` fields."""
+
+    parts: dict                 # the solved parts, the complement part and "harmonic"
+    ortho: dict                 # "a.b" -> |<p_a, p_b>_M| / |x|_M^2, (k,)
+    nx: np.ndarray              # |x|_M
+    cy: np.ndarray              # H^T M y, (d, k)
+    recon: np.ndarray           # |x - sum of the parts| / |x|
+    complement_res: np.ndarray  # max over the solved ranges of |A^T M y| / s(x)
+    comp_rhs: Callable          # j -> callable () -> (A^T M y_j, its scale): lazy potential
+
+
+def sparse_times(A, B):
+    """``A @ B``; a C-order float64 block ``B`` of several columns times a CSR ``A`` goes
+    through the compiled parallel product (:func:`dec.kernels.csr_times_block`)."""
+    if (kernels.AVAILABLE and isinstance(B, np.ndarray) and B.ndim == 2 and B.shape[1] > 1
+            and B.dtype == np.float64 and B.flags.c_contiguous and sp.isspmatrix_csr(A)
+            and A.dtype == np.float64 and A.has_canonical_format):
+        return kernels.csr_times_block(A, B)
+    return A @ B
+
+
+def _dense_basis(H):
+    """The dense array of a harmonic basis (``H`` itself, or a factored basis's ``dense``),
+    or None."""
+    return H if isinstance(H, np.ndarray) else getattr(H, "dense", None)
+
+
+def _compiled_pass(core: ProjectionCore, H, k: int) -> bool:
+    """Whether :func:`_complement_pass` can run compiled: a block of several fields (one
+    field takes the numpy path: no compilation for a single decomposition), numba, one
+    solved range (a CSR operator with a potential) and a dense harmonic basis (or none)."""
+    if not kernels.AVAILABLE or k < 2:
+        return False
+    solved = [r for r in core.ranges if r is not core.complement_range]
+    # a range whose projection is replaced (a subclass or an instance attribute) keeps it
+    plain = len(solved) == 1 and "project" not in vars(solved[0]) and \
+        type(solved[0]).project is OperatorRange.project
+    return plain and (H.shape[1] == 0 or _dense_basis(H) is not None)
+
+
+def _complement_pass(core: ProjectionCore, X: np.ndarray, parts: dict, pots: dict, H,
+                     coeffs: np.ndarray, alloc: Callable = np.empty,
+                     compiled: bool = False) -> _ComplementChecks:
+    r"""The complement part :math:`y = x - \sum_A P_A x - H c`, the harmonic part
+    :math:`h = H c` and every check of a block, for a diagonal inner product ``w``.
+
+    One pass over row blocks of ``rows_per_block(k)`` rows (each step's arrays stay in
+    cache) makes ``h``, ``y``, the gap :math:`(x - \sum_A P_A x - y) - h` in the order of
+    the reconstruction sum, and, as small matrix products (a column-wise ``einsum`` over a
+    ``(rows, k)`` block costs three times a product here), :math:`|x|^2`, :math:`|x|_M^2`,
+    :math:`\sum_t \omega_t x_t^2` per solved range (:attr:`OperatorRange.schur_weights`)
+    and :math:`H^T M y` (the harmonic content of ``y``: kernel_remainder). After it, one
+    sparse product per solved range, :math:`A^T M y`: the complement residual
+    :math:`|A^T M y|_2 / (\sum_t \omega_t x_t^2)^{1/2}` (the denominator bounds
+    :math:`|\,|A^T M|\,|x|\,|_2`) and, through the range's potential ``p``
+    (:math:`P_A x = A p`), the orthogonality of the parts from exact identities on
+    potential-sized arrays: :math:`\langle A p, y\rangle_M = p \cdot A^T M y`,
+    :math:`\langle A p, h\rangle_M = p \cdot (A^T M H) c`, :math:`\langle y,
+    h\rangle_M = c \cdot H^T M y` (and :math:`p_a \cdot A_a^T M A_b p_b` between solved
+    ranges). The complement range's potential is left to :class:`LazyPotential`, from
+    :math:`A^T M (x - H c)` (equal to :math:`A^T M y`: the solved ranges are M-orthogonal
+    to it), so a potential never read costs nothing."""
+    comp = core.complement_range
+    ip = core.inner
+    n, k = X.shape
+    d = coeffs.shape[0]
+    solved = [r for r in core.ranges if r is not comp]
+    Hd = _dense_basis(H)
+    dense_h = Hd is not None and d > 0
+    Hb = H @ coeffs if d and not dense_h else alloc(X.shape)   # a factored basis: products
+    Y = alloc(X.shape)
+    if k == 1 and not compiled:
+        # one field: whole-vector operations (contiguous, no stacked weights or M H made)
+        sums, gg, cy = _complement_vector(X, [parts[r.name] for r in solved],
+                                          Hd if dense_h else None, Hb, Y, coeffs,
+                                          ip.diagonal, [r.schur_weights for r in solved])
+        if dense_h:
+            cy = ip.inner(H, Y)
+        weights = Hw = None
+    else:
+        # [1, w, omega_r...]: the norms of x as one product per step
+        weights = core._norm_weights(solved)
+        Hw = core._weighted_basis(Hd) if dense_h and not compiled else None
+    if weights is None:
+        pass
+    elif compiled:
+        (r,) = solved
+        parts = {r.name: alloc(X.shape)}
+        Hk = Hd if dense_h else np.zeros((n, 0))
+        sums, gg, cy = kernels.complement_rows(
+            np.ascontiguousarray(X), r.A, np.ascontiguousarray(pots[r.potential]),
+            np.ascontiguousarray(Hk), np.ascontiguousarray(coeffs), weights, parts[r.name],
+            Y, Hb)
+    else:
+        sums, gg, cy = _complement_rows_numpy(
+            X, [parts[r.name] for r in solved], Hd if dense_h else None, Hb, Y, coeffs,
+            weights, Hw)
+    P = [parts[r.name] for r in solved]
+    if d and not dense_h:
+        cy = ip.inner(H, Y)
+    xx, xMx = sums[0], sums[1]
+    nx = np.sqrt(np.clip(xMx, 0.0, None))
+    den2 = np.where(nx > 0, nx, 1.0) ** 2
+    names = [r.name for r in solved] + [comp.name, "harmonic"]
+    ortho = {}
+    complement_res = np.zeros(k)
+
+    def dots(a, b):
+        return np.einsum("ij,ij->j", a, b)
+
+    for i, r in enumerate(solved):
+        p = pots[r.potential]
+        Ay = sparse_times(r.adjoint, Y)
+        scale = np.sqrt(np.clip(sums[2 + i], 0.0, None))
+        complement_res = np.maximum(complement_res,
+                                    _column_norms(Ay) / np.maximum(scale, TINY))
+        for j2 in range(i + 1, len(solved)):
+            other = sparse_times(r.adjoint, P[j2])
+            ortho[f"{r.name}.{solved[j2].name}"] = np.abs(dots(p, other)) / den2
+        ortho[f"{r.name}.{comp.name}"] = np.abs(dots(p, Ay)) / den2
+        Ah = (core._adjoint_basis(r, Hd) @ coeffs) if dense_h else \
+            (r.adjoint @ Hb if d else np.zeros_like(p))
+        ortho[f"{r.name}.harmonic"] = np.abs(dots(p, Ah)) / den2
+    ortho[f"{comp.name}.harmonic"] = np.abs(dots(coeffs, cy)) / den2 if d else np.zeros(k)
+    ortho = {f"{a}.{b}": ortho[f"{a}.{b}"] for i, a in enumerate(names)
+             for b in names[i + 1:]}                    # in the order of the parts
+    recon = np.sqrt(gg) / np.maximum(np.sqrt(np.clip(xx, 0.0, None)), TINY)
+    out = dict(parts)
+    out[comp.name] = Y
+    out["harmonic"] = Hb
+
+    def comp_rhs(j: int):
+        x, c = X[:, j], coeffs[:, j]
+
+        def make():
+            z = x - H @ c if d else np.array(x)
+            return comp.adjoint @ z, float(np.linalg.norm(comp._abs_adjoint @ np.abs(z)))
+        return make
+
+    return _ComplementChecks(out, ortho, nx, cy, recon, complement_res, comp_rhs)
+
+
+def _complement_vector(X, P, Hd, Hb, Y, coeffs, w, omegas):
+    """:func:`_complement_rows_numpy` for one field (``(n, 1)`` blocks), without ``H^T M y``
+    (the caller's ``inner``)."""
+    x, y, hb = X[:, 0], Y[:, 0], Hb[:, 0]
+    if Hd is not None:
+        np.matmul(Hd, coeffs[:, 0], out=hb)
+    elif not coeffs.shape[0]:
+        hb.fill(0.0)
+    if P:
+        np.subtract(x, P[0][:, 0], out=y)
+        for Pa in P[1:]:
+            y -= Pa[:, 0]
+    else:
+        np.copyto(y, x)
+    gap = y.copy()
+    y -= hb
+    gap -= y
+    gap -= hb
+    x2 = x * x
+    sums = np.array([[x2.sum()], [w @ x2]] + [[o @ x2] for o in omegas])
+    return sums, np.array([gap @ gap]), np.zeros((coeffs.shape[0], 1))
+
+
+def _complement_rows_numpy(X, P, Hd, Hb, Y, coeffs, weights, Hw):
+    """The numpy path of :func:`dec.kernels.complement_rows` (``P``: the solved parts,
+    already made), over row blocks of ``rows_per_block(k)`` rows that stay in cache; ``Hd``
+    None: ``Hb`` is already made (or there is no harmonic space)."""
+    n, k = X.shape
+    d = coeffs.shape[0]
+    dense_h = Hd is not None
+    sums = np.zeros((1 + weights.shape[1], k))
+    gg = np.zeros(k)
+    cy = np.zeros((d, k))
+    step = rows_per_block(k)
+    for lo in range(0, n, step):
+        hi = min(lo + step, n)
+        xb = X[lo:hi]
+        hb = Hb[lo:hi]
+        if dense_h:
+            np.matmul(Hd[lo:hi], coeffs, out=hb)
+        elif not d:
+            hb.fill(0.0)
+        yb = Y[lo:hi]
+        # y = (x - sum of the solved parts) - h; the gap ((x - parts) - y) - h
+        if P:
+            np.subtract(xb, P[0][lo:hi], out=yb)
+            for Pa in P[1:]:
+                yb -= Pa[lo:hi]
+        else:
+            np.copyto(yb, xb)
+        gap = yb.copy()
+        yb -= hb
+        gap -= yb
+        gap -= hb
+        np.multiply(gap, gap, out=gap)
+        gg += gap.sum(axis=0)
+        np.multiply(xb, xb, out=gap)                    # gap's buffer: x^2
+        sums[0] += gap.sum(axis=0)
+        sums[1:] += weights[lo:hi].T @ gap
+        if dense_h:
+            cy += Hw[lo:hi].T @ yb
+    return sums, gg, cy
 
 
 def _column_norms(a: np.ndarray) -> np.ndarray:

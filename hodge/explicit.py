@@ -49,9 +49,9 @@ from functools import cached_property
 import numpy as np
 import scipy.sparse as sp
 
-from dec import SimplicialComplex, TopologyError
+from dec import SimplicialComplex, TopologyError, kernels
 from dec import metric as dec_metric
-from dec._validate import as_field, as_index_array, as_points
+from dec._validate import as_field, as_index_array, as_points, check_field_shape, require_finite
 from dec.errors import SolverError
 from dec.geometry import (
     TINY,
@@ -71,6 +71,7 @@ from dec.projection import (
     InnerProduct,
     LazyPotential,
     OperatorRange,
+    _FieldError,
 )
 from dec.solvers import SingularSPDSolver, default_backend
 from hodge import operators as ops
@@ -80,6 +81,9 @@ __all__ = ["BETTI_SOURCES", "BOUNDARY_CONDITIONS", "DIV_FREE_MODES", "INNER_PROD
 
 #: Relative normal component of an input field above which a warning is emitted.
 TANGENT_WARN = 1e-8
+#: Faces per step of :meth:`Decomposer._prepare_block` (its block of the prepared fields stays
+#: in cache).
+PREPARE_FACES = 1 << 13
 #: A triangle is degenerate when its area is below this times the median edge length squared.
 DEGENERATE_AREA = VANISH_RTOL
 #: Boundary conditions of surfaces with boundary (Poelke & Polthier 2016): ``"tangential"``
@@ -742,21 +746,84 @@ class Decomposer(HodgeDecomposer):
 
     # ---------------------------------------------------------------- decomposition
     def _prepare_field(self, v) -> tuple[np.ndarray, dict]:
-        arr = as_field(v, "field", len(self.F), 3, what="face")       # a fresh copy
-        n = self._face_normals
-        normal = np.einsum("ij,ij->i", arr, n)
-        top = max(float(arr.max()), -float(arr.min())) if arr.size else 0.0
-        if 2.0 ** -400 < top < 2.0 ** 400:               # squares neither overflow nor vanish
-            total = float(np.sqrt(np.einsum("ij,ij->", arr, arr)))
-            rel = float(np.sqrt(normal @ normal)) / total
-        else:        # norms in units of the largest entry (no overflow for 1e160)
-            total = np.linalg.norm(arr / top) if top > 0 else 0.0
-            rel = float(np.linalg.norm(normal / top) / total) if total > 0 else 0.0
-        if rel > TANGENT_WARN:
-            warnings.warn(f"field is not tangent (normal component {rel:.2e} of its norm); "
-                          "projected onto the face planes", UserWarning, stacklevel=4)
-        arr -= normal[:, None] * n
-        return arr.reshape(-1), {"normal_component": rel}
+        try:
+            X, infos, _ = self._prepare_block([v])
+        except _FieldError as exc:
+            raise exc.error from None
+        return X[:, 0], infos[0]
+
+    def _prepare_block(self, fields, alloc=np.empty) -> tuple[np.ndarray, list[dict],
+                                                               np.ndarray]:
+        r"""The tangent parts :math:`v - (v\cdot n) n` of the face fields ``fields`` as the
+        columns of one ``(3m, k)`` block, made in one pass over row blocks (each field read
+        once, the block written once; the inputs are not modified and need not be copies:
+        frames of a memory-mapped stack are read as they are used), with each field's
+        relative normal component (reported; warned about above :data:`TANGENT_WARN`) and
+        largest absolute entry. NaN/inf are found from the sums of squares (NaN or inf
+        there), then located by :func:`dec._validate.require_finite`."""
+        m = len(self.F)
+        arrs = []
+        for i, v in enumerate(fields):
+            try:
+                arrs.append(check_field_shape(v, "field", m, 3, what="face"))
+            except ValueError as exc:
+                raise _FieldError(i, exc) from exc
+        k = len(arrs)
+        normals = self._face_normals
+        X = alloc((3 * m, k))
+        sq, nsq = np.zeros(k), np.zeros(k)
+        with np.errstate(over="ignore", under="ignore", invalid="ignore"):   # judged below
+            if kernels.AVAILABLE and k > 1:       # compiled for blocks of several fields
+                sq[:], nsq[:] = kernels.tangent_block(arrs, normals, X)
+            else:
+                self._fill_tangent_block(arrs, X, sq, nsq)
+        infos = []
+        tops = np.sqrt(sq)      # the scale of each field (the core's power-of-two unit)
+        for j, a in enumerate(arrs):
+            if not np.isfinite(sq[j]):
+                try:
+                    require_finite(np.asarray(a, dtype=np.float64), "field", what="face")
+                except ValueError as exc:
+                    raise _FieldError(j, exc) from exc
+            if 2.0 ** -400 < tops[j] < 2.0 ** 400:        # squares neither overflow nor vanish
+                rel = float(np.sqrt(nsq[j] / sq[j]))
+            else:            # norms in units of the largest entry (no overflow for 1e160)
+                a64 = np.asarray(a, dtype=np.float64)
+                top = float(np.max(np.abs(a64))) if a64.size else 0.0
+                tops[j] = top
+                if top > 0:
+                    a64 = a64 / top
+                    nrm = np.einsum("ij,ij->i", a64, normals)
+                    rel = float(np.linalg.norm(nrm) / np.linalg.norm(a64))
+                else:
+                    rel = 0.0
+            if rel > TANGENT_WARN:
+                warnings.warn(f"field is not tangent (normal component {rel:.2e} of its "
+                              "norm); projected onto the face planes", UserWarning,
+                              stacklevel=3)
+            infos.append({"normal_component": rel})
+        return X, infos, tops
+
+    def _fill_tangent_block(self, arrs, X, sq, nsq) -> None:
+        """``X[:, j]`` = tangent part of ``arrs[j]``; ``sq``, ``nsq``: the sums of the
+        squares of each field and of its normal components (one read of each field)."""
+        m = len(self.F)
+        normals = self._face_normals
+        # each field's rows of a step are contiguous: per-field operations on them are three
+        # times faster than on a (rows, k) stack; the rows of X they fill stay in cache
+        # (PREPARE_FACES faces: 1.5 MB of X for 8 fields)
+        step = PREPARE_FACES
+        for lo in range(0, m, step):
+            hi = min(lo + step, m)
+            nb = normals[lo:hi]
+            Xb = X[3 * lo:3 * hi]
+            for j, a in enumerate(arrs):
+                vb = np.asarray(a[lo:hi], dtype=np.float64)
+                nv = np.einsum("ij,ij->i", vb, nb)
+                flat = vb.reshape(-1)
+                sq[j] += flat @ flat
+                nsq[j] += nv @ nv
+                Xb[:, j] = (vb - nv[:, None] * nb).reshape(-1)
 
     def _report_details(self, x, parts, harmonic) -> dict:
         out = dict(self.topology)

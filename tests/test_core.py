@@ -422,12 +422,32 @@ class _WrongPotential(Decomposer):
         return ranges
 
 
-def test_complement_residual_fails_on_a_wrong_curl_free_part():
+class _WrongSolve(Decomposer):
+    """Broken below the projection: the curl-free solve's potential is 0.9 of the right one
+    (the path where the compiled pass makes the part from the potential)."""
+
+    def _build_ranges(self):
+        ranges = super()._build_ranges()
+        rng = ranges[0]
+        potential = rng._potential
+
+        def wrong(x, floor=False):
+            b, f = potential(x, floor)
+            return b, 0.9 * f
+        rng._potential = wrong
+        return ranges
+
+
+@pytest.mark.parametrize("broken", [_WrongPotential, _WrongSolve])
+def test_complement_residual_fails_on_a_wrong_curl_free_part(broken):
     V, F = P.torus()
-    res = _WrongPotential(V, F).decompose(random_tangent_field(V, F))
-    rep = res.report
+    dcp = broken(V, F)
+    rep = dcp.decompose(random_tangent_field(V, F)).report
     assert rep.certificate.passed                      # the harmonic space is right
     assert rep["complement_residual"] > 1e-3 and not rep.passed and rep["status"] == "FAIL"
+    stack = np.stack([random_tangent_field(V, F, seed=s) for s in range(3)])
+    for res in dcp.decompose_many(stack):              # block path: the same failure
+        assert res.report["complement_residual"] > 1e-3 and not res.report.passed
     ok = Decomposer(V, F).decompose(random_tangent_field(V, F)).report
     assert ok["complement_residual"] < 1e-12 and ok.passed
 

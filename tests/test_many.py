@@ -257,3 +257,53 @@ def test_cli_progress_bar_only_on_a_terminal(tmp_path, capsys, monkeypatch):
     assert "decomposing:" in err and "/3 [" in err          # the tqdm bar
     assert main([*argv, "--quiet"]) == 0
     assert "/3 [" not in capsys.readouterr().err
+
+
+def test_compiled_and_numpy_block_paths_agree(torus, monkeypatch):
+    """The compiled pass (dec.kernels) and the numpy pass give the same decomposition and
+    report numbers for a block of fields."""
+    from dec import kernels
+
+    V, F, dcp = torus
+    fields = tangent_fields(V, F, 4, seed=3)
+    compiled = dcp.decompose_many(fields, chunk_size=4)
+    monkeypatch.setattr(kernels, "AVAILABLE", False)
+    plain = dcp.decompose_many(fields, chunk_size=4)
+    for a, b in zip(compiled, plain, strict=True):
+        assert_same(a, b)
+        assert abs(a.report["complement_residual"] - b.report["complement_residual"]) <= TOL
+
+
+def test_block_pool_reuses_only_blocks_no_result_uses(torus):
+    V, F, dcp = torus
+    pool = dcp.block_pool
+    fields = tangent_fields(V, F, 6, seed=4)
+    held = next(dcp.decompose_many(iter(fields[:3]), chunk_size=3))   # keeps its chunk
+    kept = held.div_free.copy()
+    for res in dcp.decompose_many(iter(fields[3:]), chunk_size=3):
+        assert not np.shares_memory(res.div_free, held.div_free)
+        assert not np.shares_memory(res.curl_free, held.curl_free)
+    np.testing.assert_array_equal(held.div_free, kept)          # not overwritten
+    first = [r.div_free.__array_interface__["data"][0] for r in
+             dcp.decompose_many(iter(fields[:3]), chunk_size=3)]
+    # those results are gone: the next chunk gets the same memory, and the same parts
+    again = list(dcp.decompose_many(iter(fields[:3]), chunk_size=3))
+    assert [r.div_free.__array_interface__["data"][0] for r in again] == first
+    for v, res in zip(fields[:3], again, strict=True):
+        assert_same(res, dcp.decompose(v))
+    assert pool.nbytes > 0
+    pool.clear()
+    assert pool.nbytes == 0
+
+
+def test_lazy_g_of_a_block_is_the_edge_solve_and_ignores_edits(torus):
+    V, F, _ = torus
+    fields = tangent_fields(V, F, 3, seed=5)
+    lazy = Decomposer(V, F).decompose_many(fields, chunk_size=3)
+    solved = Decomposer(V, F, div_free="solve").decompose_many(fields, chunk_size=3)
+    for a, b in zip(lazy, solved, strict=True):
+        assert a.lazy_potentials == ["g"]
+        a.div_free[:] = 0.0                       # editing a part does not change g
+        a.curl_free[:] = 0.0
+        scale = np.abs(b.g).max()
+        assert np.abs(a.g - b.g).max() <= 1e-9 * scale

@@ -1,0 +1,187 @@
+r"""Compiled fused passes over blocks of fields (numba), for the many-field path of the core.
+
+A block of ``k`` fields is an ``(n, k)`` C-order array. In numpy each step of the complement
+decomposition (``P = A p``, ``h = H c``, ``y = x - P - h``, the sums of the checks) is a pass
+over the whole block at about 1 ns per entry and operation, with fresh temporaries; at 1e6
+faces and 8 fields that was about 0.1 s per field. Here the same arithmetic is one pass over
+the rows, every quantity of a row computed from registers, in parallel over row blocks
+(:data:`ROWS`), each block's sums kept apart and added in block order, so results do not
+depend on the number of threads. The order of every floating-point operation is that of the
+numpy path (:func:`dec.projection._complement_pass`), so both give the same numbers to
+round-off (``fastmath`` is off).
+
+:data:`AVAILABLE` is False when numba cannot be imported; the core then uses its numpy path.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["AVAILABLE", "ROWS", "complement_rows", "csr_times_block", "tangent_block"]
+
+#: Rows per parallel block (its sums are kept apart, then added in order).
+ROWS = 1 << 14
+#: Faces per sub-block of :func:`tangent_block`.
+SUB = 256
+
+try:
+    import numba
+except ImportError:  # pragma: no cover - numba is a dependency
+    numba = None
+
+AVAILABLE = numba is not None
+
+
+def _jit(fn):
+    if numba is None:  # pragma: no cover - numba is a dependency
+        return None
+    return numba.njit(parallel=True, cache=True, fastmath=False, nogil=True)(fn)
+
+
+def _complement_rows(X, indptr, indices, data, p, Hd, coeffs, W, P, Y, Hb):
+    n, k = X.shape
+    d = coeffs.shape[0]
+    nw = W.shape[1]
+    nblk = (n + ROWS - 1) // ROWS
+    sums = np.zeros((nblk, nw + 1, k))
+    gaps = np.zeros((nblk, k))
+    cys = np.zeros((nblk, d, k))
+    for b in numba.prange(nblk):
+        lo = b * ROWS
+        hi = min(n, lo + ROWS)
+        acc = np.empty(k)
+        hrow = np.empty(k)
+        ls = np.zeros((nw + 1, k))      # this block's sums (row 0: |x|^2, then W^T x^2)
+        lg = np.zeros(k)
+        lc = np.zeros((d, k))
+        hw = np.empty(d)
+        for i in range(lo, hi):
+            acc[:] = 0.0
+            for q in range(indptr[i], indptr[i + 1]):
+                col = indices[q]
+                a = data[q]
+                for j in range(k):
+                    acc[j] += a * p[col, j]
+            hrow[:] = 0.0
+            wi = W[i, 0]
+            for e in range(d):
+                he = Hd[i, e]
+                hw[e] = wi * he          # (M H)_ie: H^T M y without a stored M H
+                for j in range(k):
+                    hrow[j] += he * coeffs[e, j]
+            for j in range(k):
+                x = X[i, j]
+                h = hrow[j]
+                t = x - acc[j]
+                y = t - h
+                P[i, j] = acc[j]
+                Y[i, j] = y
+                Hb[i, j] = h
+                g = (t - y) - h
+                lg[j] += g * g
+                x2 = x * x
+                ls[0, j] += x2
+                for c in range(nw):
+                    ls[c + 1, j] += W[i, c] * x2
+                for e in range(d):
+                    lc[e, j] += hw[e] * y
+        sums[b] = ls
+        gaps[b] = lg
+        cys[b] = lc
+    tot = np.zeros((nw + 1, k))
+    gap = np.zeros(k)
+    cy = np.zeros((d, k))
+    for b in range(nblk):           # in block order: independent of the thread count
+        tot += sums[b]
+        gap += gaps[b]
+        cy += cys[b]
+    return tot, gap, cy
+
+
+def _csr_times_block(indptr, indices, data, B, out):
+    n = out.shape[0]
+    k = out.shape[1]
+    for i in numba.prange(n):
+        for j in range(k):
+            out[i, j] = 0.0
+        for q in range(indptr[i], indptr[i + 1]):
+            col = indices[q]
+            a = data[q]
+            for j in range(k):
+                out[i, j] += a * B[col, j]
+    return out
+
+
+def _tangent_block(V, N, X):
+    k = len(V)
+    m = N.shape[0]
+    nblk = (m + ROWS - 1) // ROWS
+    sq = np.zeros((nblk, k))
+    nsq = np.zeros((nblk, k))
+    for b in numba.prange(nblk):
+        lo = b * ROWS
+        hi = min(m, lo + ROWS)
+        s = np.zeros(k)
+        ns = np.zeros(k)
+        # sub-blocks of SUB faces: their rows of X (SUB * 3 * k values) stay in L1 while
+        # each field writes its column
+        for lo2 in range(lo, hi, SUB):
+            hi2 = min(hi, lo2 + SUB)
+            for j in range(k):
+                v = V[j]
+                sj = 0.0
+                nj = 0.0
+                for t in range(lo2, hi2):
+                    n0, n1, n2 = N[t, 0], N[t, 1], N[t, 2]
+                    v0, v1, v2 = v[t, 0], v[t, 1], v[t, 2]
+                    nv = (v0 * n0 + v1 * n1) + v2 * n2
+                    sj += (v0 * v0 + v1 * v1) + v2 * v2
+                    nj += nv * nv
+                    X[3 * t, j] = v0 - nv * n0
+                    X[3 * t + 1, j] = v1 - nv * n1
+                    X[3 * t + 2, j] = v2 - nv * n2
+                s[j] += sj
+                ns[j] += nj
+        sq[b] = s
+        nsq[b] = ns
+    tot = np.zeros(k)
+    ntot = np.zeros(k)
+    for b in range(nblk):
+        tot += sq[b]
+        ntot += nsq[b]
+    return tot, ntot
+
+
+_complement_rows_jit = _jit(_complement_rows)
+_csr_times_block_jit = _jit(_csr_times_block)
+_tangent_block_jit = _jit(_tangent_block)
+
+
+def complement_rows(X, A, p, Hd, coeffs, W, P, Y, Hb):
+    r"""One pass over the rows of the block ``X`` (``(n, k)``): ``P = A p`` (``A`` CSR
+    ``(n, q)``, ``p`` ``(q, k)``), ``h = Hd c`` into ``Hb``, ``y = (x - P) - h`` into ``Y``;
+    returns, per column, ``[|x|^2; W^T x^2]`` (``W`` ``(n, c)``, its first column the
+    diagonal ``w`` of M), ``|((x - P) - y) - h|^2`` and ``Hd^T M y`` (``(d, k)``). ``P``,
+    ``Y``, ``Hb`` are written in place."""
+    return _complement_rows_jit(X, A.indptr, A.indices, A.data, p, Hd, coeffs, W, P, Y, Hb)
+
+
+def csr_times_block(A, B, out=None) -> np.ndarray:
+    """``A @ B`` for CSR ``A`` ``(n, q)`` and a C-order block ``B`` ``(q, k)``, into ``out``
+    (made if None), rows in parallel (scipy's product is one thread)."""
+    if out is None:
+        out = np.empty((A.shape[0], B.shape[1]))
+    return _csr_times_block_jit(A.indptr, A.indices, A.data, B, out)
+
+
+def tangent_block(fields, N, X):
+    r"""``X[3t + i, j] = (v_j - (v_j \cdot n_t) n_t)_i`` for the ``(m, 3)`` fields ``v_j``
+    (a sequence, each read once where it is: C-order float64 arrays are not copied) and unit
+    normals ``N`` ``(m, 3)``; returns each field's :math:`\sum |v|^2` and
+    :math:`\sum (v \cdot n)^2`."""
+    from numba.typed import List
+
+    V = List()
+    for v in fields:
+        V.append(np.ascontiguousarray(v, dtype=np.float64))
+    return _tangent_block_jit(V, N, X)

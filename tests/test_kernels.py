@@ -1,0 +1,79 @@
+"""The compiled passes of dec.kernels against plain numpy/scipy, and the complement residual's
+scale bound (OperatorRange.schur_weights)."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from dec import kernels
+from dec.projection import InnerProduct, OperatorRange
+
+pytestmark = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba is a dependency")
+
+
+@pytest.mark.parametrize("index_dtype", [np.int32, np.int64])
+def test_csr_times_block_is_the_sparse_product(index_dtype):
+    rng = np.random.default_rng(0)
+    A = sp.random(300, 200, density=0.05, format="csr", random_state=1)
+    A.indices = A.indices.astype(index_dtype)
+    A.indptr = A.indptr.astype(index_dtype)
+    B = rng.standard_normal((200, 5))
+    out = kernels.csr_times_block(A, B)
+    np.testing.assert_allclose(out, A @ B, rtol=0, atol=1e-13 * np.abs(A @ B).max())
+    again = np.full((300, 5), np.nan)                   # an output buffer is overwritten
+    assert kernels.csr_times_block(A, B, again) is again
+    np.testing.assert_array_equal(again, out)
+
+
+def test_tangent_block_projects_onto_the_planes():
+    rng = np.random.default_rng(2)
+    m, k = 1000, 3
+    N = rng.standard_normal((m, 3))
+    N /= np.linalg.norm(N, axis=1, keepdims=True)
+    fields = [rng.standard_normal((m, 3)) for _ in range(k)]
+    fields[1] = fields[1].astype(np.float32)            # converted, not refused
+    X = np.empty((3 * m, k))
+    sq, nsq = kernels.tangent_block(fields, N, X)
+    for j, v in enumerate(fields):
+        v = np.asarray(v, dtype=np.float64)
+        nv = np.einsum("ij,ij->i", v, N)
+        np.testing.assert_allclose(X[:, j], (v - nv[:, None] * N).ravel(), rtol=0,
+                                   atol=1e-14)
+        np.testing.assert_allclose(sq[j], (v * v).sum(), rtol=1e-13)
+        np.testing.assert_allclose(nsq[j], nv @ nv, rtol=1e-13)
+    assert np.abs(np.einsum("ij,ij->i", X[:, 0].reshape(m, 3), N)).max() < 1e-14
+
+
+def test_complement_rows_matches_numpy():
+    rng = np.random.default_rng(3)
+    n, q, k, d = 500, 80, 4, 2
+    A = sp.random(n, q, density=0.04, format="csr", random_state=4)
+    X, p = rng.standard_normal((n, k)), rng.standard_normal((q, k))
+    Hd, c = rng.standard_normal((n, d)), rng.standard_normal((d, k))
+    W = rng.random((n, 2))                     # [w, omega]
+    P, Y, Hb = (np.empty((n, k)) for _ in range(3))
+    sums, gap, cy = kernels.complement_rows(X, A, p, Hd, c, W, P, Y, Hb)
+    np.testing.assert_allclose(P, A @ p, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(Hb, Hd @ c, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(Y, X - A @ p - Hd @ c, rtol=0, atol=1e-13)
+    np.testing.assert_allclose(sums[0], (X ** 2).sum(axis=0), rtol=1e-12)
+    np.testing.assert_allclose(sums[1:], W.T @ X ** 2, rtol=1e-12)
+    np.testing.assert_allclose(cy, (W[:, :1] * Hd).T @ Y, rtol=0, atol=1e-11)
+    assert np.all(gap >= 0) and np.all(gap <= 1e-28 * (X ** 2).sum(axis=0) + 1e-300)
+
+
+def test_schur_weights_bound_the_absolute_product():
+    """sum_t omega_t s_t^2 >= | |A^T M| |s| |^2 for any s, and within a small factor of it
+    for random and for smooth s."""
+    rng = np.random.default_rng(5)
+    n, q = 400, 60
+    A = sp.random(n, q, density=0.05, format="csr", random_state=6)
+    w = rng.random(n) + 0.1
+    rng_ = OperatorRange("r", A, solver=lambda N: None, inner=InnerProduct(w))
+    omega = rng_.schur_weights
+    absT = abs(rng_.adjoint)
+    for s in (rng.standard_normal(n), np.sin(np.linspace(0, 3, n)), np.ones(n)):
+        exact = np.linalg.norm(absT @ np.abs(s))
+        bound = np.sqrt(omega @ s ** 2)
+        assert exact <= bound * (1 + 1e-12)
+        assert bound <= 3.0 * exact
