@@ -908,7 +908,8 @@ class PSDSolver(_FactorMemory):
         self.last_steps = 0
         self.last_residual = 0.0
 
-    def solve(self, b, scale=None, target: float | None = None) -> np.ndarray:
+    def solve(self, b, scale=None, target: float | None = None, *, out=None,
+              work=None) -> np.ndarray:
         """Solve for ``(n,)`` or ``(n, c)`` ``b``. The residual is measured relative to
         ``max(|b|, scale)``: pass as ``scale`` the size ``b`` would have without cancellation
         (e.g. ``| |G^T| |M v| |`` for ``b = G^T M v``), so that a right-hand side that is
@@ -916,9 +917,23 @@ class PSDSolver(_FactorMemory):
         not have. ``target`` (default :data:`PSD_TARGET`) is the residual at which the
         refinement stops early; between ``rtol`` and it, it goes on while a step at least
         halves the residual (a caller that needs less than PSD_TARGET saves the last,
-        stalling step)."""
+        stalling step).
+
+        ``out`` and ``work``: C-contiguous float64 arrays of ``b``'s shape (not ``b``
+        itself) that receive the solution (returned) and the residual, for a caller that
+        solves block after block and reuses its arrays (fresh memory costs more to touch
+        than the arithmetic: 2-3 s per GB on a virtual machine that returns freed pages to
+        its host)."""
         b = _check_rhs(b, self.shape[0])
         target = PSD_TARGET if target is None else float(target)
+        for name, a in (("out", out), ("work", work)):
+            if a is not None and not (isinstance(a, np.ndarray) and a.shape == b.shape
+                                      and a.dtype == np.float64 and a.flags.c_contiguous
+                                      and a.flags.writeable and not np.shares_memory(a, b)):
+                raise ValueError(f"{name} must be a writeable C-contiguous float64 array of "
+                                 f"shape {b.shape}, not sharing memory with b")
+        if out is not None and work is not None and np.shares_memory(out, work):
+            raise ValueError("out and work must not share memory")
 
         def colnorm(a):                       # column norms without a squared copy of a
             a2 = a.reshape(len(a), -1)
@@ -930,8 +945,8 @@ class PSDSolver(_FactorMemory):
         # x and the residual r are the only arrays of b's size made here (written in place
         # every step: at 1e6 tets a block of samples is 0.2-0.4 GB, and fresh memory costs
         # more to touch than the arithmetic); the first step solves with b itself
-        x = np.empty_like(b, order="C")
-        r = np.empty_like(x)
+        x = np.empty_like(b, order="C") if out is None else out
+        r = np.empty_like(x) if work is None else work
         step = 0
         prev = np.inf
         while True:

@@ -184,6 +184,42 @@ def _times_blocks(blocks: list, coef: np.ndarray) -> np.ndarray:
     return out
 
 
+class _Buffers:
+    """Work arrays reused from one sampling round to the next (the first round is the
+    widest): at 1e6 tets each round's right-hand sides, solutions and residuals are
+    0.1-0.4 GB each, and memory freed and allocated again seconds later is fresh memory
+    (2-3 s per GB to touch here, where freed pages go back to the virtual machine's host)."""
+
+    def __init__(self) -> None:
+        self._store: dict = {}
+
+    def get(self, key, rows: int, cols: int) -> np.ndarray:
+        buf = self._store.get(key)
+        if buf is None or buf.size < rows * cols:
+            buf = self._store[key] = np.empty(rows * cols)
+        return buf[: rows * cols].reshape(rows, cols)
+
+
+def _product_into(A: sp.csr_matrix, X: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """``out[...] = A @ X`` (2-D ``X`` and ``out``, C-contiguous float64), without a
+    temporary; returns ``out``."""
+    out.fill(0.0)
+    try:
+        from scipy.sparse import _sparsetools
+        ok = (sp.isspmatrix_csr(A) and X.dtype == out.dtype == A.dtype == np.float64
+              and X.flags.c_contiguous and out.flags.c_contiguous
+              and A.indptr.dtype == A.indices.dtype
+              and out.shape == (A.shape[0], X.shape[1]) and X.shape[0] == A.shape[1])
+    except ImportError:                                   # pragma: no cover
+        ok = False
+    if not ok:                                            # pragma: no cover
+        out[...] = A @ X
+        return out
+    _sparsetools.csr_matvecs(A.shape[0], A.shape[1], X.shape[1], A.indptr, A.indices,
+                             A.data, X.ravel(), out.ravel())
+    return out
+
+
 def _subtract_product(A: sp.csr_matrix, x: np.ndarray, out: np.ndarray) -> None:
     """``out -= A @ x`` for a CSR ``A`` and C-contiguous float64 ``x`` and ``out`` (2-D),
     accumulated into ``out`` without the ``A @ x`` temporary (at 1e6 tets a block of 18
@@ -609,6 +645,7 @@ class ImplicitDecomposer(HodgeDecomposer):
         blocks: list[np.ndarray] = []                     # Y = M^(1/2) P_H Z, by round
         gram = np.zeros((0, 0))                           # Y^T Y, grown block by block
         have, input_norm = 0, 0.0
+        buffers = _Buffers()                              # reused by every round
         while True:
             # uniform entries: any continuous distribution spans ker H2 with probability 1,
             # and these are 3x cheaper to draw than normal ones (1e8 of them at 1e6 tets)
@@ -616,7 +653,7 @@ class ImplicitDecomposer(HodgeDecomposer):
             Z -= 0.5
             input_norm = max(input_norm, float(np.sqrt(
                 np.einsum("ij,ij,i->j", Z, Z, self.M)).max()))
-            Y = self._sample_kernel(Z)
+            Y = self._sample_kernel(Z, buffers=buffers)
             del Z
             Y *= sw[:, None]
             if blocks:
@@ -714,7 +751,8 @@ class ImplicitDecomposer(HodgeDecomposer):
             cache[r.name] = abs(r.adjoint).tocsr()
         return cache[r.name]
 
-    def _sample_kernel(self, Z: np.ndarray, scaled: bool = False) -> np.ndarray:
+    def _sample_kernel(self, Z: np.ndarray, scaled: bool = False,
+                       buffers: _Buffers | None = None) -> np.ndarray:
         r""":math:`P_H Z` for a block of columns, computed in place (``Z`` is overwritten
         and returned): ``Z`` minus its curl-free and divergence-free projections, then
         projected onto the tangent planes. The last step removes the normal part of ``Z``
@@ -735,6 +773,8 @@ class ImplicitDecomposer(HodgeDecomposer):
         # overwritten: no second full-size array (at 1e6 tets 65 columns are 1.6 GB, and
         # fresh memory costs more to touch than the subtraction)
         ops = [r for r in self.core.ranges if isinstance(r, OperatorRange)]
+        bufs = _Buffers() if buffers is None else buffers
+        m = Z.shape[1]
         absZ = np.abs(Z) if scaled else None
         rhs = []
         for r in ops:
@@ -742,21 +782,27 @@ class ImplicitDecomposer(HodgeDecomposer):
             if scaled:
                 scale = self._abs_adjoint(r) @ absZ
                 scale = np.sqrt(np.einsum("ij,ij->j", scale, scale))
-            rhs.append([r.adjoint @ Z, scale])
+            b = _product_into(r.adjoint, Z, bufs.get(("b", r.name), r.adjoint.shape[0], m))
+            rhs.append([b, scale])
         del absZ
         for r, item in zip(ops, rhs, strict=True):
             # the range's projection A N^+ A^T M Z, with the refinement stopped at
             # SAMPLE_TARGET (the stalling last step towards PSD_TARGET changes nothing the
             # samples need: measured residuals 1.5e-8, 3e-12, 1.9e-14, 1.9e-14)
-            x = r.solver.solve(item[0], scale=item[1], target=SAMPLE_TARGET)
+            p = r.adjoint.shape[0]
+            x = r.solver.solve(item[0], scale=item[1], target=SAMPLE_TARGET,
+                               out=bufs.get(("x", r.name), p, m),
+                               work=bufs.get(("r", r.name), p, m))
             item[0] = None
             _subtract_product(r.A, x, Z)                  # Z -= A x, no temporary
             del x
         # the normal part, removed in place, one component at a time
         u = Z.reshape(len(self.T), 3, -1)
         dots = np.einsum("tc,tcj->tj", self.normals, u)
+        tmp = bufs.get("normal", len(self.T), m)
         for c in range(3):
-            u[:, c, :] -= self.normals[:, c, None] * dots
+            np.multiply(self.normals[:, c, None], dots, out=tmp)
+            u[:, c, :] -= tmp
         return Z
 
     def _select_harmonic(self) -> np.ndarray:

@@ -601,8 +601,8 @@ def test_grad_shift_makes_the_samples_one_step(default):
         solver = dcp.range_solver(name)
         orig = solver.solve
 
-        def spy(b, scale=None, target=None, _orig=orig, _solver=solver, _name=name):
-            x = _orig(b, scale=scale, target=target)
+        def spy(b, scale=None, target=None, _orig=orig, _solver=solver, _name=name, **kw):
+            x = _orig(b, scale=scale, target=target, **kw)
             if target == implicit_module.SAMPLE_TARGET:
                 seen.setdefault(_name, []).append((_solver.last_steps,
                                                    _solver.last_residual))
