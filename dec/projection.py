@@ -54,6 +54,7 @@ import scipy.sparse as sp
 
 from dec import kernels
 from dec.geometry import TINY, power_of_two_unit
+from dec.pages import small_pages
 
 __all__ = [
     "COMPLEMENT_FLOOR",
@@ -933,9 +934,10 @@ class HodgeDecomposer:
 
     @cached_property
     def _certified(self) -> tuple[np.ndarray, HarmonicCertificate]:
-        space = self._build_harmonic_space()
-        with self._timed("certificate"):
-            return self.core.certify(space)
+        with small_pages():
+            space = self._build_harmonic_space()
+            with self._timed("certificate"):
+                return self.core.certify(space)
 
     @property
     def certificate(self) -> HarmonicCertificate:
@@ -946,7 +948,8 @@ class HodgeDecomposer:
         """The factored solver of the range ``name`` (made on first use)."""
         for r in self.core.ranges:
             if r.name == name and isinstance(r, OperatorRange):
-                return r.solver
+                with small_pages():
+                    return r.solver
         raise KeyError(f"no operator range {name!r}; ranges: "
                        f"{[r.name for r in self.core.ranges]}")
 
@@ -982,11 +985,12 @@ class HodgeDecomposer:
     # -- the decomposition
     def decompose(self, v):
         """Decompose one field; returns the variant's :class:`HodgeDecomposition`."""
-        try:
-            X, infos, tops = self._prepare_block([v])
-        except _FieldError as exc:
-            raise exc.error from None
-        return self._decompose_block(X, infos, tops=tops)[0]
+        with small_pages():
+            try:
+                X, infos, tops = self._prepare_block([v])
+            except _FieldError as exc:
+                raise exc.error from None
+            return self._decompose_block(X, infos, tops=tops)[0]
 
     def decompose_many(self, fields, *, chunk_size: int | None = None):
         r"""Decompose many fields on this discretisation with multi-right-hand-side solves.
@@ -1051,6 +1055,10 @@ class HodgeDecomposer:
 
     def _many_block(self, fields, buf: list, first: int) -> list:
         """The results of the fields ``buf`` (``first``: the index of the first one)."""
+        with small_pages():
+            return self._many_block_results(fields, buf, first)
+
+    def _many_block_results(self, fields, buf: list, first: int) -> list:
         pool = self.block_pool
         try:
             X, infos, tops = self._prepare_block(buf, pool.take)
@@ -1353,7 +1361,7 @@ class BlockPool:
     is not reused. At most :attr:`per_shape` blocks of each shape are kept (others are
     allocated as usual); :meth:`clear` drops them."""
 
-    per_shape = 6
+    per_shape = 8
 
     def __init__(self) -> None:
         import threading

@@ -61,6 +61,7 @@ from dec.geometry import (
     triangle_double_normals,
     triangle_p1_gradients,
 )
+from dec.pages import small_pages
 from dec.projection import (
     GRAM_RANK_TOL,
     ROW_CHUNK,
@@ -317,6 +318,10 @@ class Decomposer(HodgeDecomposer):
     def __init__(self, V, F, *, backend: str | None = None, tree: str = "bfs",
                  inner_product="area", boundary: str = "tangential",
                  div_free: str = "complement", betti: str = "auto") -> None:
+        with small_pages():
+            self._setup(V, F, backend, tree, inner_product, boundary, div_free, betti)
+
+    def _setup(self, V, F, backend, tree, inner_product, boundary, div_free, betti) -> None:
         t0 = time.perf_counter()
         if betti not in BETTI_SOURCES:
             raise ValueError(f"betti must be one of {', '.join(BETTI_SOURCES)}, got {betti!r}")
@@ -502,7 +507,8 @@ class Decomposer(HodgeDecomposer):
 
     @cached_property
     def _ops(self) -> dict:
-        return self._operators()
+        with small_pages():
+            return self._operators()
 
     G_V = property(lambda self: self._user_op("G_V"),
                    doc="Gradient ``3|F| x |V|`` (report 1.1).")

@@ -1,0 +1,57 @@
+r"""Small memory pages for the large arrays of a decomposition (Linux).
+
+NumPy asks the kernel for transparent huge pages (``madvise(MADV_HUGEPAGE)``) on every array
+of 4 MB or more. Where the kernel then compacts memory to find them on the first touch
+(``/sys/kernel/mm/transparent_hugepage/defrag`` = ``madvise``, Debian's default), a fresh
+array of a few hundred MB can take longer to fault in than to compute: on this machine the
+operators of a 1e6-face mesh (about 0.5 GB of new arrays) took 1.53-1.58 s with the advice
+and 0.74-0.79 s without it, and the first field 8.7-10.3 s against 7.7-8.0 s
+(``docs/performance.md``).
+
+:func:`small_pages` turns NumPy's advice off while a decomposition builds or runs and
+restores it afterwards (NumPy's flag is process-wide, so another thread allocating at the
+same time gets small pages too: a matter of speed only, never of results). It does nothing
+when ``NUMPY_MADVISE_HUGEPAGE`` is set (the user's choice wins) or on a NumPy without the
+switch.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from contextlib import contextmanager
+
+import numpy as np
+
+__all__ = ["small_pages"]
+
+_lock = threading.Lock()
+_depth = 0
+_saved = None
+
+
+def _setter():
+    core = getattr(np, "_core", None) or getattr(np, "core", None)
+    return getattr(getattr(core, "multiarray", None), "_set_madvise_hugepage", None)
+
+
+@contextmanager
+def small_pages():
+    """NumPy's huge-page advice off inside the block (nested and concurrent uses are
+    counted: the advice is restored when the last one ends)."""
+    global _depth, _saved
+    setter = _setter()
+    if setter is None or "NUMPY_MADVISE_HUGEPAGE" in os.environ:
+        yield
+        return
+    with _lock:
+        if _depth == 0:
+            _saved = setter(False)
+        _depth += 1
+    try:
+        yield
+    finally:
+        with _lock:
+            _depth -= 1
+            if _depth == 0:
+                setter(bool(_saved))
