@@ -170,17 +170,19 @@ def _sample_increment(m: int) -> int:
     return max(SAMPLE_STEP, m // 4)
 
 
-def _times_blocks(blocks: list, coef: np.ndarray) -> np.ndarray:
-    """``np.hstack(blocks) @ coef`` without the concatenated array (each block times its
-    rows of ``coef``)."""
-    out, c0 = None, 0
-    for B in blocks:
-        part = B @ coef[c0:c0 + B.shape[1]]
-        c0 += B.shape[1]
-        if out is None:
-            out = part
-        else:
-            out += part
+def _times_blocks(blocks: list, coef: np.ndarray, rows: int = 1 << 16) -> np.ndarray:
+    """``np.hstack(blocks) @ coef`` without the concatenated array: row block by row block,
+    the blocks' rows side by side in a small buffer, then one GEMM into the result."""
+    n = blocks[0].shape[0]
+    out = np.empty((n, coef.shape[1]))
+    if len(blocks) == 1:
+        return np.matmul(blocks[0], coef, out=out)
+    buf = np.empty((min(rows, n), sum(B.shape[1] for B in blocks)))
+    for r0 in range(0, n, rows):
+        r1 = min(r0 + rows, n)
+        src = buf[: r1 - r0]
+        np.concatenate([B[r0:r1] for B in blocks], axis=1, out=src)
+        np.matmul(src, coef, out=out[r0:r1])
     return out
 
 
@@ -727,18 +729,38 @@ class ImplicitDecomposer(HodgeDecomposer):
         swF = np.repeat(1.0 / np.sqrt(self.mass["M_Fi"]), 3)
         nF = self.C_3.shape[0]
         buf = np.empty((min(rows, nF), d))
+        src_buf = None
         for s0 in range(0, nF, rows):
             s1 = min(s0 + rows, nF)
             Cb = self.C_3[s0:s1]
-            if inv is not None:                # C_3 diag(1 / divide), on the row block's copy
-                if np.shares_memory(Cb.data, self.C_3.data):
-                    Cb = Cb.copy()
-                Cb.data *= inv[Cb.indices]
+            if np.shares_memory(Cb.data, self.C_3.data) or \
+                    np.shares_memory(Cb.indices, self.C_3.indices):
+                Cb = Cb.copy()
             X = buf[: s1 - s0]
-            c0 = 0
-            for B, w in zip(blocks, widths, strict=True):
-                X[:, c0:c0 + w] = Cb @ B
-                c0 += w
+            if Cb.nnz == 0:
+                continue
+            if inv is not None:                # C_3 diag(1 / divide), on the row block's copy
+                Cb.data *= inv[Cb.indices]
+            # a row block of C_3 reads a narrow range of tets (faces and tets are numbered
+            # along the grid: about 0.6 of the block's rows at 3e5 tets), so the rows
+            # j0:j1 of the blocks are put side by side and multiplied at once (one wide
+            # product instead of one narrow product per sampling round)
+            j0, j1 = int(Cb.indices.min()), int(Cb.indices.max()) + 1
+            if len(blocks) == 1:
+                X[...] = Cb @ blocks[0]
+            elif j1 - j0 <= 2 * rows:
+                if src_buf is None:
+                    src_buf = np.empty((min(2 * rows, n), d))
+                src = src_buf[: j1 - j0]
+                np.concatenate([B[j0:j1] for B in blocks], axis=1, out=src)
+                local = sp.csr_matrix((Cb.data, Cb.indices - j0, Cb.indptr),
+                                      shape=(s1 - s0, j1 - j0))
+                _product_into(local, src, X)
+            else:                              # no locality: one product per round's block
+                c0 = 0
+                for B, w in zip(blocks, widths, strict=True):
+                    X[:, c0:c0 + w] = Cb @ B
+                    c0 += w
             X *= swF[s0:s1, None]
             QLQ += X.T @ X
         return 0.5 * (QLQ + QLQ.T), 0.5 * (MQ + MQ.T)
