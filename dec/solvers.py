@@ -767,7 +767,10 @@ class SingularSPDSolver(_FactorMemory):
             return X.copy()
         if self._whole:
             if self.n_blocks == 1:
-                return X - X.mean(axis=0)
+                # the column means as one BLAS product (numpy's mean over axis 0 of an
+                # (n, k) block is a strided reduction: 20 ms against 2 ms at n = 5e5, k = 8)
+                mean = (np.ones(len(X)) @ X) / len(X) if X.ndim == 2 else X.mean()
+                return X - mean
             return X - (self._mean_op @ X)[self._labels]
         out = X.copy()
         Xk = X[self._rows]
@@ -892,8 +895,11 @@ class PSDSolver(_FactorMemory):
 
     def __init__(self, A, *, shift: float = PSD_SHIFT, rtol: float = PSD_RTOL,
                  max_steps: int = PSD_MAX_STEPS, backend: str | None = None) -> None:
-        A = _check_square(A)
-        self._A = A.tocsr()
+        # kept as CSR for the residual products (a CSR input is shared, not copied: the
+        # caller's normal matrix is not held twice); the shifted copy for the factor is
+        # temporary
+        A = _check_square(A, fmt="csr")
+        self._A = A
         d = np.abs(A.diagonal())
         # the shift is relative to each diagonal entry (a Jacobi-scaled shift): rows whose
         # scales differ by many orders of magnitude (weights spanning 1e8, level-set areas
@@ -901,7 +907,9 @@ class PSDSolver(_FactorMemory):
         ref = float(d.mean()) if len(d) and d.mean() > 0 else 1.0
         self._shift_diag = shift * np.where(d > 0, d, ref)
         self.delta = float(shift * ref)
-        self._factor = spd_factor((A + sp.diags(self._shift_diag)).tocsc(), backend)
+        shifted = (A + sp.diags(self._shift_diag)).tocsc()
+        self._factor = spd_factor(shifted, backend)
+        del shifted
         self.backend: str = self._factor.backend
         self.rtol, self.max_steps = rtol, max_steps
         self.shape = A.shape
