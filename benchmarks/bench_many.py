@@ -16,7 +16,11 @@ RSS is its own):
   stage, and the peak RSS (``ru_maxrss``).
 
 The fields cycle through 10 random tangent fields made in advance (each solve is
-independent; this keeps the inputs out of the memory figures).
+independent; this keeps the inputs out of the memory figures). Before the timings a
+two-field run on a small torus loads the compiled passes of :mod:`dec.kernels` (numba
+compiles them once per installation, about 15 s, and caches them on disk); ``many_s``
+includes everything else the first chunks pay: the block pool's first allocations and the
+weights of the checks.
 
 Usage: ``python benchmarks/bench_many.py [--sizes 1e5,1e6] [--fields 100] [--sequential 100]
 [--chunk-size N] [--blas-threads N] [--json]``

@@ -32,10 +32,10 @@ except ImportError:  # pragma: no cover - numba is a dependency
 AVAILABLE = numba is not None
 
 
-def _jit(fn):
+def _jit(fn, parallel: bool = True):
     if numba is None:  # pragma: no cover - numba is a dependency
         return None
-    return numba.njit(parallel=True, cache=True, fastmath=False, nogil=True)(fn)
+    return numba.njit(parallel=parallel, cache=True, fastmath=False, nogil=True)(fn)
 
 
 def _complement_rows(X, indptr, indices, data, p, Hd, coeffs, W, P, Y, Hb):
@@ -155,23 +155,30 @@ def _tangent_block(V, N, X):
 _complement_rows_jit = _jit(_complement_rows)
 _csr_times_block_jit = _jit(_csr_times_block)
 _tangent_block_jit = _jit(_tangent_block)
+# one-thread variants (prange is range): for a second Python thread running beside the
+# parallel ones (numba's default threading layer must not be entered from two threads)
+_complement_rows_serial = _jit(_complement_rows, parallel=False)
+_csr_times_block_serial = _jit(_csr_times_block, parallel=False)
 
 
-def complement_rows(X, A, p, Hd, coeffs, W, P, Y, Hb):
+def complement_rows(X, A, p, Hd, coeffs, W, P, Y, Hb, parallel: bool = True):
     r"""One pass over the rows of the block ``X`` (``(n, k)``): ``P = A p`` (``A`` CSR
     ``(n, q)``, ``p`` ``(q, k)``), ``h = Hd c`` into ``Hb``, ``y = (x - P) - h`` into ``Y``;
     returns, per column, ``[|x|^2; W^T x^2]`` (``W`` ``(n, c)``, its first column the
     diagonal ``w`` of M), ``|((x - P) - y) - h|^2`` and ``Hd^T M y`` (``(d, k)``). ``P``,
-    ``Y``, ``Hb`` are written in place."""
-    return _complement_rows_jit(X, A.indptr, A.indices, A.data, p, Hd, coeffs, W, P, Y, Hb)
+    ``Y``, ``Hb`` are written in place; ``parallel=False``: on the calling thread only."""
+    fn = _complement_rows_jit if parallel else _complement_rows_serial
+    return fn(X, A.indptr, A.indices, A.data, p, Hd, coeffs, W, P, Y, Hb)
 
 
-def csr_times_block(A, B, out=None) -> np.ndarray:
+def csr_times_block(A, B, out=None, parallel: bool = True) -> np.ndarray:
     """``A @ B`` for CSR ``A`` ``(n, q)`` and a C-order block ``B`` ``(q, k)``, into ``out``
-    (made if None), rows in parallel (scipy's product is one thread)."""
+    (made if None), rows in parallel (scipy's product is one thread) unless
+    ``parallel=False``."""
     if out is None:
         out = np.empty((A.shape[0], B.shape[1]))
-    return _csr_times_block_jit(A.indptr, A.indices, A.data, B, out)
+    fn = _csr_times_block_jit if parallel else _csr_times_block_serial
+    return fn(A.indptr, A.indices, A.data, B, out)
 
 
 def tangent_block(fields, N, X):

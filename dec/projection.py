@@ -41,7 +41,9 @@ A variant is a subclass of :class:`HodgeDecomposer` that builds its discretisati
 
 from __future__ import annotations
 
+import itertools
 import math
+import os
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -1043,32 +1045,88 @@ class HodgeDecomposer:
 
     def _iter_many(self, fields, chunk_size):
         chunk = self.many_chunk_size(chunk_size)
+        if self._pipelined(chunk):
+            yield from self._iter_pipelined(fields, chunk)
+            return
         buf, first = [], 0
         for v in fields:
             buf.append(v)
             if len(buf) == chunk:
-                yield from self._many_block(fields, buf, first)
-                first += len(buf)
+                yield from self._many_block(fields, buf, first)   # empties buf
+                first += chunk
                 buf = []
         if buf:
             yield from self._many_block(fields, buf, first)
 
+    def _pipelined(self, chunk: int) -> bool:
+        """Whether :meth:`decompose_many` overlaps each block's solve with the previous
+        block's checks (:meth:`_iter_pipelined`): blocks of several fields through the
+        compiled complement pass, and a second core."""
+        core = self.core
+        comp = core.complement_range
+        fast = comp is not None and core.inner.diagonal is not None and all(
+            isinstance(r, OperatorRange) and r.potential is not None
+            for r in core.ranges if r is not comp)
+        return fast and (os.cpu_count() or 1) > 1 and \
+            _compiled_pass(core, self._harmonic_matrix(), chunk)
+
+    def _iter_pipelined(self, fields, chunk: int):
+        """:meth:`_iter_many` in two stages on two threads: this thread prepares and solves
+        block ``i + 1`` (CHOLMOD holds the interpreter lock, the compiled passes do not)
+        while a second thread makes the parts, checks and results of block ``i`` with the
+        one-thread compiled passes. The results, their order and the errors are those of
+        the one-thread path (a refused field is reported after the results before it)."""
+        from concurrent.futures import ThreadPoolExecutor
+
+        pool = self.block_pool
+
+        def finish(stage):
+            with small_pages():
+                return self._block_finish(stage, batch=True, alloc=pool.take, serial=True)
+
+        with ThreadPoolExecutor(max_workers=1, thread_name_prefix="hodge-block") as ex:
+            pending = None
+            first = 0
+            it = iter(fields)
+            while True:
+                buf = list(itertools.islice(it, chunk))
+                if not buf:
+                    break
+                count = len(buf)                  # _many_stage empties buf
+                try:
+                    stage = self._many_stage(fields, buf, first)
+                except ValueError:
+                    if pending is not None:       # the results before the refused field
+                        yield from pending.result()
+                        pending = None
+                    raise
+                first += count
+                nxt = ex.submit(finish, stage)
+                if pending is not None:
+                    yield from pending.result()
+                pending = nxt
+            if pending is not None:
+                yield from pending.result()
+
+    def _many_stage(self, fields, buf: list, first: int) -> _BlockStage:
+        """Prepare and solve the block of the fields ``buf`` (``first``: the index of the
+        first one)."""
+        with small_pages():
+            try:
+                X, infos, tops = self._prepare_block(buf, self.block_pool.take)
+            except _FieldError as exc:
+                i = first + exc.index
+                if i == 0:
+                    self._refuse_single_field(fields)
+                raise ValueError(f"field {i} of the stack: {exc.error}") from exc.error
+            del buf[:]
+            return self._block_solve(X, infos, tops)
+
     def _many_block(self, fields, buf: list, first: int) -> list:
         """The results of the fields ``buf`` (``first``: the index of the first one)."""
+        stage = self._many_stage(fields, buf, first)
         with small_pages():
-            return self._many_block_results(fields, buf, first)
-
-    def _many_block_results(self, fields, buf: list, first: int) -> list:
-        pool = self.block_pool
-        try:
-            X, infos, tops = self._prepare_block(buf, pool.take)
-        except _FieldError as exc:
-            i = first + exc.index
-            if i == 0:
-                self._refuse_single_field(fields)
-            raise ValueError(f"field {i} of the stack: {exc.error}") from exc.error
-        del buf[:]                 # the raw fields are no longer needed (an iterator's frames)
-        return self._decompose_block(X, infos, batch=True, tops=tops, alloc=pool.take)
+            return self._block_finish(stage, batch=True, alloc=self.block_pool.take)
 
     def _prepare_block(self, fields: Sequence,
                        alloc: Callable = np.empty) -> tuple[np.ndarray, list[dict], Any]:
@@ -1109,6 +1167,12 @@ class HodgeDecomposer:
 
     def _decompose_block(self, X: np.ndarray, infos: list[dict], *, batch: bool = False,
                          tops=None, alloc: Callable = np.empty) -> list:
+        """The decompositions of the prepared fields, the columns of the ``(n, k)`` block
+        ``X``: :meth:`_block_solve` then :meth:`_block_finish`."""
+        return self._block_finish(self._block_solve(X, infos, tops), batch=batch,
+                                  alloc=alloc)
+
+    def _block_solve(self, X: np.ndarray, infos: list[dict], tops=None) -> _BlockStage:
         r"""The decompositions of the prepared fields, the columns of the ``(n, k)`` block
         ``X`` (C order; ``tops``: each field's largest absolute entry, or None); one result
         per field, in order.
@@ -1142,7 +1206,6 @@ class HodgeDecomposer:
             unit[big] = power_of_two_unit(top[big])
             X = X / unit
         ip = core.inner
-        d = H.shape[1]
         comp = core.complement_range
         fast = comp is not None and ip.diagonal is not None and all(
             isinstance(r, OperatorRange) and r.potential is not None
@@ -1155,6 +1218,21 @@ class HodgeDecomposer:
             else:
                 parts, pots = core.project_ranges(X)
         self.timings["solve"] /= k
+        return _BlockStage(X, xs, infos, unit, parts, pots, H, fast, compiled)
+
+    def _block_finish(self, st: _BlockStage, *, batch: bool = False,
+                      alloc: Callable = np.empty, serial: bool = False) -> list:
+        """The parts, checks and results of a block whose ranges are solved
+        (:meth:`_block_solve`); ``serial``: compiled passes on one thread (the pipelined
+        :meth:`decompose_many` runs this on a second thread while the next block solves)."""
+        core = self.core
+        ip = core.inner
+        X, xs, infos, unit, parts, pots, H = (st.X, st.xs, st.infos, st.unit, st.parts,
+                                              st.pots, st.H)
+        fast, compiled = st.fast, st.compiled
+        k = X.shape[1]
+        d = H.shape[1]
+        comp = core.complement_range
         t = time.perf_counter()
         if not d:
             coeffs = np.zeros((0, k))
@@ -1163,7 +1241,7 @@ class HodgeDecomposer:
         else:
             coeffs = ip.inner(H, X)
         if fast:
-            fused = _complement_pass(core, X, parts, pots, H, coeffs, alloc, compiled)
+            fused = _complement_pass(core, X, parts, pots, H, coeffs, alloc, compiled, serial)
             remainder, absorb, names = None, None, list(fused.parts)
             parts = fused.parts
             pots[comp.potential] = None
@@ -1426,6 +1504,21 @@ def stack_columns(xs: Sequence[np.ndarray], alloc: Callable = np.empty) -> np.nd
 
 
 @dataclass
+class _BlockStage:
+    """A block of fields whose ranges are solved (:meth:`HodgeDecomposer._block_solve`)."""
+
+    X: np.ndarray               # the prepared fields, in their power-of-two units
+    xs: list                    # the columns of the block as prepared (before the units)
+    infos: list
+    unit: np.ndarray
+    parts: dict                 # the solved parts (empty for the compiled pass: made there)
+    pots: dict
+    H: Any
+    fast: bool                  # the complement pass (diagonal M, a complement range)
+    compiled: bool              # ... in dec.kernels
+
+
+@dataclass
 class _ComplementChecks:
     """What :func:`_complement_pass` returns for a block of ``k`` fields."""
 
@@ -1438,13 +1531,14 @@ class _ComplementChecks:
     comp_rhs: Callable          # j -> callable () -> (A^T M y_j, its scale): lazy potential
 
 
-def sparse_times(A, B):
+def sparse_times(A, B, parallel: bool = True):
     """``A @ B``; a C-order float64 block ``B`` of several columns times a CSR ``A`` goes
-    through the compiled parallel product (:func:`dec.kernels.csr_times_block`)."""
+    through the compiled product (:func:`dec.kernels.csr_times_block`; rows in parallel
+    unless ``parallel=False``)."""
     if (kernels.AVAILABLE and isinstance(B, np.ndarray) and B.ndim == 2 and B.shape[1] > 1
             and B.dtype == np.float64 and B.flags.c_contiguous and sp.isspmatrix_csr(A)
             and A.dtype == np.float64 and A.has_canonical_format):
-        return kernels.csr_times_block(A, B)
+        return kernels.csr_times_block(A, B, parallel=parallel)
     return A @ B
 
 
@@ -1469,7 +1563,7 @@ def _compiled_pass(core: ProjectionCore, H, k: int) -> bool:
 
 def _complement_pass(core: ProjectionCore, X: np.ndarray, parts: dict, pots: dict, H,
                      coeffs: np.ndarray, alloc: Callable = np.empty,
-                     compiled: bool = False) -> _ComplementChecks:
+                     compiled: bool = False, serial: bool = False) -> _ComplementChecks:
     r"""The complement part :math:`y = x - \sum_A P_A x - H c`, the harmonic part
     :math:`h = H c` and every check of a block, for a diagonal inner product ``w``.
 
@@ -1519,7 +1613,7 @@ def _complement_pass(core: ProjectionCore, X: np.ndarray, parts: dict, pots: dic
         sums, gg, cy = kernels.complement_rows(
             np.ascontiguousarray(X), r.A, np.ascontiguousarray(pots[r.potential]),
             np.ascontiguousarray(Hk), np.ascontiguousarray(coeffs), weights, parts[r.name],
-            Y, Hb)
+            Y, Hb, parallel=not serial)
     else:
         sums, gg, cy = _complement_rows_numpy(
             X, [parts[r.name] for r in solved], Hd if dense_h else None, Hb, Y, coeffs,
@@ -1539,12 +1633,12 @@ def _complement_pass(core: ProjectionCore, X: np.ndarray, parts: dict, pots: dic
 
     for i, r in enumerate(solved):
         p = pots[r.potential]
-        Ay = sparse_times(r.adjoint, Y)
+        Ay = sparse_times(r.adjoint, Y, parallel=not serial)
         scale = np.sqrt(np.clip(sums[2 + i], 0.0, None))
         complement_res = np.maximum(complement_res,
                                     _column_norms(Ay) / np.maximum(scale, TINY))
         for j2 in range(i + 1, len(solved)):
-            other = sparse_times(r.adjoint, P[j2])
+            other = sparse_times(r.adjoint, P[j2], parallel=not serial)
             ortho[f"{r.name}.{solved[j2].name}"] = np.abs(dots(p, other)) / den2
         ortho[f"{r.name}.{comp.name}"] = np.abs(dots(p, Ay)) / den2
         Ah = (core._adjoint_basis(r, Hd) @ coeffs) if dense_h else \

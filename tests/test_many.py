@@ -104,7 +104,9 @@ def test_iterator_gives_a_lazy_generator(torus):
     gen = dcp.decompose_many(frames(), chunk_size=2)
     assert isinstance(gen, types.GeneratorType) and taken == []
     first = next(gen)
-    assert taken == [0, 1]                                 # one chunk read ahead, no more
+    # one chunk read ahead, or two when the next chunk solves while the first is checked
+    ahead = 2 if dcp._pipelined(2) else 1
+    assert taken == list(range(2 * ahead))
     rest = list(gen)
     assert taken == [0, 1, 2, 3, 4] and len(rest) == 4
     for v, res in zip(fields, [first, *rest], strict=True):
@@ -307,3 +309,30 @@ def test_lazy_g_of_a_block_is_the_edge_solve_and_ignores_edits(torus):
         a.curl_free[:] = 0.0
         scale = np.abs(b.g).max()
         assert np.abs(a.g - b.g).max() <= 1e-9 * scale
+
+
+def test_pipelined_and_one_thread_paths_agree(torus, monkeypatch):
+    """The two-thread pipeline (solve of block i + 1 beside the checks of block i) gives the
+    results of the one-thread path, in order, and reports a refused field after the results
+    of the fields before it."""
+    V, F, dcp = torus
+    if not dcp._pipelined(3):
+        pytest.skip("one core or no numba: the pipeline is not used")
+    fields = tangent_fields(V, F, 7, seed=6)
+    piped = list(dcp.decompose_many(iter(fields), chunk_size=3))
+    monkeypatch.setattr(type(dcp), "_pipelined", lambda self, chunk: False)
+    plain = list(dcp.decompose_many(iter(fields), chunk_size=3))
+    for a, b in zip(piped, plain, strict=True):
+        assert_same(a, b)
+    bad = list(fields)
+    bad[4] = np.full_like(bad[4], np.nan)
+    for pipelined in (False, True):           # the one-thread path (patched), then the pipeline
+        if pipelined:
+            monkeypatch.undo()
+        got = []
+        with pytest.raises(ValueError, match="field 4 of the stack"):
+            for res in dcp.decompose_many(iter(bad), chunk_size=3):
+                got.append(res)
+        assert len(got) == 3                  # the first chunk's results came out first
+        for v, res in zip(fields[:3], got, strict=True):
+            assert_same(res, dcp.decompose(v))
