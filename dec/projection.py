@@ -376,9 +376,23 @@ class OperatorRange(Range):
         :math:`|\,|A^T M|\,|s|\,|_2^2 \le \sum_t \omega_t s_t^2`: the size of
         :math:`A^T M s` before cancellation bounded by one weighted sum of squares instead
         of a product with :math:`|A^T M|` (within a factor 1.1-1.3 for smooth and random
-        fields: only the spread of :math:`|s|` over a row's support is lost)."""
-        a = self._abs_adjoint
-        return np.asarray(a.T @ (a @ np.ones(a.shape[1]))).reshape(-1)
+        fields: only the spread of :math:`|s|` over a row's support is lost). Computed by
+        row blocks of the CSR arrays, without a copy of :math:`|A^T M|` (1.1 GB at 1e7
+        faces)."""
+        a = self.adjoint
+        omega = np.zeros(a.shape[1])
+        step = 1 << 18
+        for lo in range(0, a.shape[0], step):
+            hi = min(lo + step, a.shape[0])
+            s, e = int(a.indptr[lo]), int(a.indptr[hi])
+            if e == s:
+                continue
+            mag = np.abs(a.data[s:e])
+            row = np.repeat(np.arange(hi - lo), np.diff(a.indptr[lo:hi + 1]))
+            sums = np.bincount(row, weights=mag, minlength=hi - lo)     # |A^T M| 1
+            omega += np.bincount(a.indices[s:e], weights=mag * sums[row],
+                                 minlength=a.shape[1])
+        return omega
 
     @cached_property
     def solver(self):

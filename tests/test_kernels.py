@@ -72,6 +72,7 @@ def test_schur_weights_bound_the_absolute_product():
     rng_ = OperatorRange("r", A, solver=lambda N: None, inner=InnerProduct(w))
     omega = rng_.schur_weights
     absT = abs(rng_.adjoint)
+    np.testing.assert_allclose(omega, absT.T @ (absT @ np.ones(n)), rtol=1e-13)
     for s in (rng.standard_normal(n), np.sin(np.linspace(0, 3, n)), np.ones(n)):
         exact = np.linalg.norm(absT @ np.abs(s))
         bound = np.sqrt(omega @ s ** 2)
