@@ -438,7 +438,9 @@ class ImplicitDecomposer(HodgeDecomposer):
         ip, backend = self.inner_product, self.backend
 
         def psd(N, shift=None):
-            return PSDSolver(N.tocsc(), shift=RANGE_SHIFT if shift is None else shift,
+            # the CSR normal matrix itself (PSDSolver keeps it for its residuals; a CSC copy
+            # of it is made only for the factor, and dropped)
+            return PSDSolver(N, shift=RANGE_SHIFT if shift is None else shift,
                              backend=backend)
 
         inv = sp.diags(1.0 / self.M)
