@@ -32,6 +32,11 @@ row. If a listed resolution no longer passes, the next ones are tried. Hence ``-
 defaults to 1100: the torus's smallest band only (the dense oracle takes about 5 min and 3.5 GB
 there on 2 cores); 0 skips the reference.
 
+``--demo`` also times the command ``hodge demo`` (wall time, interpreter start, imports and
+its pictures included) and, in a fresh interpreter with the imports excluded, the implicit
+part of it (the default torus band, the decomposer and one random field with its
+certificate).
+
 Usage: ``python benchmarks/bench_implicit.py [--max 1e5] [--ref-max 1100]
 [--shapes torus wireframe] [--demo] [--json]``. The issue-11 target line (wireframe at 1e6
 tets) needs ``--max 1e6 --shapes wireframe``.
@@ -211,6 +216,31 @@ def _demo_seconds() -> float:
         return time.perf_counter() - t
 
 
+_DEMO_IMPLICIT = """
+import time
+import numpy as np
+import hodge
+import meshing
+from hodge.implicit import ImplicitDecomposer
+t = time.perf_counter()
+band = meshing.tet_band(meshing.shapes.torus())
+dcp = ImplicitDecomposer(band)
+v = np.random.default_rng(0).standard_normal((len(band.T), 3))
+res = dcp.decompose(v)
+print(time.perf_counter() - t, res.report["harmonic_status"])
+"""
+
+
+def _demo_implicit_seconds() -> tuple[float, str]:
+    """Seconds of the implicit part of the demo in a fresh interpreter, imports excluded:
+    the default torus band with its topology check, the decomposer, one random field with
+    the certificate (the explicit cross-check on M0 included); and its status."""
+    out = subprocess.run([sys.executable, "-c", _DEMO_IMPLICIT], capture_output=True,
+                         text=True, check=True)
+    secs, status = out.stdout.split()[-2:]
+    return float(secs), status
+
+
 def _slopes(rows: list[dict], key: str) -> tuple[float | None, float | None]:
     import numpy as np
 
@@ -351,7 +381,10 @@ def main(argv=None) -> int:
               f"{r['ker_H2_dim']}): {'met' if ok else 'NOT met'}")
     if args.demo:
         print(f"hodge demo (default torus band and the explicit torus, wall time of the "
-              f"command): {_demo_seconds():.2f} s (target < 3 s)")
+              f"command with its pictures): {_demo_seconds():.2f} s (target < 3 s)")
+        secs, status = _demo_implicit_seconds()
+        print(f"implicit part of the demo (default torus band, decomposition and "
+              f"certificate, imports excluded): {secs:.2f} s, certificate {status}")
     for note in failures:
         print(f"note: {note}")
     print(f"{os.cpu_count()} cpus, 1-min load average {load[0]:.1f} at the start, "
