@@ -11,9 +11,21 @@ numpy path (:func:`dec.projection._complement_pass`), so both give the same numb
 round-off (``fastmath`` is off).
 
 :data:`AVAILABLE` is False when numba cannot be imported; the core then uses its numpy path.
+
+Threads and processes: numba's own ``workqueue`` threading layer is selected (unless
+``NUMBA_THREADING_LAYER`` is set), because its default picks GNU OpenMP where libgomp is
+installed, and that kills a forked child that runs a parallel kernel (Python's
+``multiprocessing`` forks on Linux). The workqueue must not be entered by two threads at
+once, so one thread at a time runs the parallel variants and any other thread meanwhile runs
+the one-thread ones (same arithmetic, same results).
 """
 
 from __future__ import annotations
+
+import os
+import threading
+import types
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -31,10 +43,28 @@ except ImportError:  # pragma: no cover - numba is a dependency
 
 AVAILABLE = numba is not None
 
+if AVAILABLE and "NUMBA_THREADING_LAYER" not in os.environ:
+    # numba's built-in layer: its default would pick GNU OpenMP where libgomp is installed,
+    # which kills a forked child that runs a parallel kernel (multiprocessing's default
+    # start method on Linux, and the fuzz tests' isolation); the workqueue survives a fork.
+    # It must not be entered from two threads at once: _parallel_slot below.
+    numba.config.THREADING_LAYER = "workqueue"
+
+#: One thread at a time runs the parallel variants; another thread meanwhile runs the
+#: one-thread ones (a Dask worker's threads, the pipeline of decompose_many).
+_parallel_slot = threading.Lock()
+
 
 def _jit(fn, parallel: bool = True):
     if numba is None:  # pragma: no cover - numba is a dependency
         return None
+    if not parallel:
+        # a renamed copy: numba's disk cache is keyed by the function's name and line, not
+        # by the parallel flag, so the one-thread variant would load the parallel code
+        name = fn.__name__ + "_one_thread"
+        code = fn.__code__.replace(co_name=name, co_qualname=name)
+        fn = types.FunctionType(code, fn.__globals__, name, fn.__defaults__, fn.__closure__)
+        fn.__qualname__ = name
     return numba.njit(parallel=parallel, cache=True, fastmath=False, nogil=True)(fn)
 
 
@@ -156,9 +186,23 @@ _complement_rows_jit = _jit(_complement_rows)
 _csr_times_block_jit = _jit(_csr_times_block)
 _tangent_block_jit = _jit(_tangent_block)
 # one-thread variants (prange is range): for a second Python thread running beside the
-# parallel ones (numba's default threading layer must not be entered from two threads)
+# parallel ones (the workqueue layer must not be entered from two threads)
 _complement_rows_serial = _jit(_complement_rows, parallel=False)
 _csr_times_block_serial = _jit(_csr_times_block, parallel=False)
+_tangent_block_serial = _jit(_tangent_block, parallel=False)
+
+
+@contextmanager
+def _variant(parallel_fn, serial_fn, parallel: bool):
+    """The parallel variant if asked for and no other thread runs one now, else the
+    one-thread variant."""
+    if parallel and _parallel_slot.acquire(blocking=False):
+        try:
+            yield parallel_fn
+        finally:
+            _parallel_slot.release()
+    else:
+        yield serial_fn
 
 
 def complement_rows(X, A, p, Hd, coeffs, W, P, Y, Hb, parallel: bool = True):
@@ -167,8 +211,8 @@ def complement_rows(X, A, p, Hd, coeffs, W, P, Y, Hb, parallel: bool = True):
     returns, per column, ``[|x|^2; W^T x^2]`` (``W`` ``(n, c)``, its first column the
     diagonal ``w`` of M), ``|((x - P) - y) - h|^2`` and ``Hd^T M y`` (``(d, k)``). ``P``,
     ``Y``, ``Hb`` are written in place; ``parallel=False``: on the calling thread only."""
-    fn = _complement_rows_jit if parallel else _complement_rows_serial
-    return fn(X, A.indptr, A.indices, A.data, p, Hd, coeffs, W, P, Y, Hb)
+    with _variant(_complement_rows_jit, _complement_rows_serial, parallel) as fn:
+        return fn(X, A.indptr, A.indices, A.data, p, Hd, coeffs, W, P, Y, Hb)
 
 
 def csr_times_block(A, B, out=None, parallel: bool = True) -> np.ndarray:
@@ -177,11 +221,11 @@ def csr_times_block(A, B, out=None, parallel: bool = True) -> np.ndarray:
     ``parallel=False``."""
     if out is None:
         out = np.empty((A.shape[0], B.shape[1]))
-    fn = _csr_times_block_jit if parallel else _csr_times_block_serial
-    return fn(A.indptr, A.indices, A.data, B, out)
+    with _variant(_csr_times_block_jit, _csr_times_block_serial, parallel) as fn:
+        return fn(A.indptr, A.indices, A.data, B, out)
 
 
-def tangent_block(fields, N, X):
+def tangent_block(fields, N, X, parallel: bool = True):
     r"""``X[3t + i, j] = (v_j - (v_j \cdot n_t) n_t)_i`` for the ``(m, 3)`` fields ``v_j``
     (a sequence, each read once where it is: C-order float64 arrays are not copied) and unit
     normals ``N`` ``(m, 3)``; returns each field's :math:`\sum |v|^2` and
@@ -191,4 +235,5 @@ def tangent_block(fields, N, X):
     V = List()
     for v in fields:
         V.append(np.ascontiguousarray(v, dtype=np.float64))
-    return _tangent_block_jit(V, N, X)
+    with _variant(_tangent_block_jit, _tangent_block_serial, parallel) as fn:
+        return fn(V, N, X)

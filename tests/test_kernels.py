@@ -78,3 +78,35 @@ def test_schur_weights_bound_the_absolute_product():
         bound = np.sqrt(omega @ s ** 2)
         assert exact <= bound * (1 + 1e-12)
         assert bound <= 3.0 * exact
+
+
+def test_kernels_from_two_threads_and_after_a_fork():
+    """Concurrent calls from two threads (one gets the one-thread variant) and a forked
+    child running a parallel kernel both work and give the sparse product."""
+    import os
+    import threading
+
+    A = sp.random(2000, 700, density=0.01, format="csr", random_state=7)
+    B = np.random.default_rng(8).standard_normal((700, 6))
+    ref = A @ B
+    errors = []
+
+    def work():
+        for _ in range(40):
+            if np.abs(kernels.csr_times_block(A, B) - ref).max() > 1e-12:
+                errors.append("wrong product")
+
+    threads = [threading.Thread(target=work) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == []
+    if not hasattr(os, "fork"):
+        return
+    pid = os.fork()
+    if pid == 0:                                   # the child: a parallel kernel, then exit
+        ok = np.abs(kernels.csr_times_block(A, B) - ref).max() <= 1e-12
+        os._exit(0 if ok else 3)
+    _, status = os.waitpid(pid, 0)
+    assert os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
