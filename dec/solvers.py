@@ -94,6 +94,7 @@ __all__ = [
     "PSD_MAX_STEPS",
     "PSD_RTOL",
     "PSD_SHIFT",
+    "PSD_STALL",
     "BaseFactor",
     "CholmodFactor",
     "Factor",
@@ -139,6 +140,12 @@ PSD_MAX_STEPS = 30
 #: halves it: the orthogonality of a projection's residual to its range is this accurate
 #: (``<x - P x, P x> = p^T r``), 1e-12 relative is not enough for a 1e-12 orthogonality test.
 PSD_TARGET = 1e-15
+#: :class:`PSDSolver` stops past ``rtol`` when, in every column above the target, the
+#: residual the shift leaves (``delta D dx``, exact in exact arithmetic) is below this
+#: fraction of the measured residual: the rest is rounding, and a further step would not
+#: halve it (measured on L_F at 3e5 tets: residuals 2.2e-10, 2.7e-14, 2.6e-14, 2.7e-14;
+#: the third step only confirmed the stall).
+PSD_STALL = 0.1
 #: Relative residual a pinned (SingularSPDSolver) solve must reach; a backward-stable
 #: Cholesky solve gives about eps * cond (1e-8 at worst on 1e6-vertex Laplacians), a wrong
 #: kernel O(1).
@@ -964,14 +971,24 @@ class PSDSolver(_FactorMemory):
                 x[...] = dx
             else:
                 x += dx
+            # the part of the new residual that the shift leaves: in exact arithmetic
+            # b - A x = delta D dx after the step (A dx = r - delta D dx), so a residual far
+            # above it is rounding (about eps |A| |x|), which no further step halves
+            shift_part = colnorm(self._shift_diag.reshape((-1,) + (1,) * (dx.ndim - 1)) * dx)
             del dx
             _residual(self._A, x, b, r)                       # r = b - A x, in place
             # relative to |b| (not a backward error against |A| |x|: x carries kernel
             # round-off amplified by 1/delta, which would make such a test lax)
-            res = float(np.max(colnorm(r) / np.where(nb > 0, nb, 1.0)))
-            # past rtol, go on towards target while a step at least halves the residual
+            den = np.where(nb > 0, nb, 1.0)
+            cols = np.atleast_1d(colnorm(r) / den)
+            res = float(np.max(cols))
+            # past rtol, go on towards target while a step at least halves the residual and
+            # the residual is not rounding already (PSD_STALL: the step that would only
+            # confirm the stall is not taken)
+            stalled = bool(np.all((cols <= target) | (
+                np.atleast_1d(shift_part / den) < PSD_STALL * cols)))
             if res <= target or step >= self.max_steps or (
-                    res <= self.rtol and res > 0.5 * prev):
+                    res <= self.rtol and (res > 0.5 * prev or stalled)):
                 break
             prev = res
         self.last_steps, self.last_residual = step, res

@@ -167,6 +167,27 @@ def test_psd_solver_blocks_layouts_and_input_untouched():
         assert np.abs(D).max() < 1e-10 * np.abs(single).max()
 
 
+def test_psd_solver_stops_at_the_rounding_floor(monkeypatch):
+    """Past rtol the refinement stops when the residual the shift leaves (delta D dx) is
+    below PSD_STALL of the measured residual: the step that would only show the stall is not
+    taken. Same residual (within the halving rule's factor 2) in fewer steps than with the
+    rule off; a residual the shift dominates still refines (the first steps)."""
+    from dec import solvers as S
+
+    _, F = P.torus(n_major=40, n_minor=20)
+    L = graph_laplacian(SimplicialComplex(F))
+    b = L @ np.random.default_rng(6).standard_normal((L.shape[0], 3))
+    s = S.PSDSolver(L, shift=1e-8)
+    x = s.solve(b, target=1e-30)                    # an unreachable target: it must stall
+    steps, res = s.last_steps, s.last_residual
+    monkeypatch.setattr(S, "PSD_STALL", 0.0)
+    x0 = s.solve(b, target=1e-30)
+    steps0, res0 = s.last_steps, s.last_residual
+    assert 2 <= steps < steps0 and res <= 2.0 * res0 and res <= S.PSD_RTOL
+    d0 = SimplicialComplex(F).d(0)
+    assert np.abs(d0 @ (x - x0)).max() < 1e-10 * np.abs(d0 @ x0).max()
+
+
 # ----------------------------------------------------------------------------- the registry
 def spd_matrix():
     sc = SimplicialComplex(P.torus(n_major=8, n_minor=5)[1])
