@@ -168,6 +168,12 @@ def interior_faces(sc: SimplicialComplex, V: np.ndarray) -> InteriorFaces:
     return InteriorFaces(sc, V)
 
 
+def _index_dtype(largest: int):
+    """scipy's index type for a sparse matrix whose indices reach ``largest``: int32 when it
+    fits (what the constructor would cast int64 indices to, with a copy)."""
+    return np.int32 if largest < np.iinfo(np.int32).max else np.int64
+
+
 def _face_rows(faces: InteriorFaces, vec1: np.ndarray, vec2: np.ndarray, ncols: int):
     """Rows ``|f| (v_{t1} . vec1 - v_{t2} . vec2)``-type matrix for one output per face.
 
@@ -176,13 +182,22 @@ def _face_rows(faces: InteriorFaces, vec1: np.ndarray, vec2: np.ndarray, ncols: 
     nf = len(faces)
     lo = np.minimum(faces.t1, faces.t2)
     hi = np.maximum(faces.t1, faces.t2)
-    swap = (faces.t1 > faces.t2)[:, None]
-    w1, w2 = faces.area[:, None] * vec1, -faces.area[:, None] * vec2
-    cols = np.concatenate([3 * lo[:, None] + np.arange(3),
-                           3 * hi[:, None] + np.arange(3)], axis=1).reshape(-1)
-    vals = np.concatenate([np.where(swap, w2, w1), np.where(swap, w1, w2)],
-                          axis=1).reshape(-1)
-    M = sp.csr_matrix((vals, cols, np.arange(0, 6 * nf + 1, 6)), shape=(nf, ncols))
+    swap = faces.t1 > faces.t2
+    # values and column indices written into their final arrays (no concatenated or
+    # selected temporaries: at 1e6 tets each is 80-160 MB of fresh memory)
+    vals = np.empty((nf, 2, 3))
+    np.multiply(faces.area[:, None], vec1, out=vals[:, 0])      # t1's entries ...
+    np.multiply(-faces.area[:, None], vec2, out=vals[:, 1])     # ... and t2's
+    if swap.any():                                              # the lower tet first
+        vals[swap] = vals[swap][:, ::-1]
+    itype = _index_dtype(ncols)
+    cols = np.empty((nf, 2, 3), dtype=itype)
+    three = np.arange(3, dtype=itype)
+    np.add((3 * lo).astype(itype)[:, None], three, out=cols[:, 0])
+    np.add((3 * hi).astype(itype)[:, None], three, out=cols[:, 1])
+    vals, cols = vals.reshape(-1), cols.reshape(-1)
+    M = sp.csr_matrix((vals, cols, np.arange(0, 6 * nf + 1, 6, dtype=_index_dtype(6 * nf))),
+                      shape=(nf, ncols))
     M.has_sorted_indices = True
     return M
 
@@ -209,10 +224,17 @@ def curl_3d(faces: InteriorFaces, n_tets: int) -> sp.csr_matrix:
     lo = np.minimum(faces.t1, faces.t2)
     hi = np.maximum(faces.t1, faces.t2)
     sign = np.where(faces.t1 < faces.t2, 1.0, -1.0)[:, None, None]   # of the lower tet
-    vals = np.concatenate([sign * coef, -sign * coef], axis=2).reshape(-1)
-    cols = np.concatenate([3 * lo[:, None, None] + dd, 3 * hi[:, None, None] + dd],
-                          axis=2).reshape(-1)                # [f, c, (lo d | hi d)]
-    C = sp.csr_matrix((vals, cols, np.arange(0, 12 * nf + 1, 4)),
+    # [f, c, (lo d | hi d)], written into the final arrays (no concatenated temporaries)
+    vals = np.empty((nf, 3, 4))
+    np.multiply(sign, coef, out=vals[:, :, :2])
+    np.negative(vals[:, :, :2], out=vals[:, :, 2:])
+    itype = _index_dtype(3 * n_tets)
+    cols = np.empty((nf, 3, 4), dtype=itype)
+    dd = dd.astype(itype)
+    np.add((3 * lo).astype(itype)[:, None, None], dd, out=cols[:, :, :2])
+    np.add((3 * hi).astype(itype)[:, None, None], dd, out=cols[:, :, 2:])
+    C = sp.csr_matrix((vals.reshape(-1), cols.reshape(-1),
+                       np.arange(0, 12 * nf + 1, 4, dtype=_index_dtype(12 * nf))),
                       shape=(3 * nf, 3 * n_tets))
     C.has_sorted_indices = True
     return C
