@@ -12,12 +12,13 @@ round-off (``fastmath`` is off).
 
 :data:`AVAILABLE` is False when numba cannot be imported; the core then uses its numpy path.
 
-Threads and processes: numba's own ``workqueue`` threading layer is selected (unless
-``NUMBA_THREADING_LAYER`` is set), because its default picks GNU OpenMP where libgomp is
-installed, and that kills a forked child that runs a parallel kernel (Python's
-``multiprocessing`` forks on Linux). The workqueue must not be entered by two threads at
-once, so one thread at a time runs the parallel variants and any other thread meanwhile runs
-the one-thread ones (same arithmetic, same results).
+Threads and processes: numba's ``forksafe`` choice of threading layer is asked for (unless
+``NUMBA_THREADING_LAYER`` is set): TBB when it is installed, else numba's own ``workqueue``
+(here), because numba's default picks GNU OpenMP where libgomp is installed, and that kills a
+forked child that runs a parallel kernel (Python's ``multiprocessing`` forks on Linux). The
+workqueue must not be entered by two threads at once, so one thread at a time runs the
+parallel variants and any other thread meanwhile runs the one-thread ones (same arithmetic,
+same results).
 """
 
 from __future__ import annotations
@@ -44,11 +45,11 @@ except ImportError:  # pragma: no cover - numba is a dependency
 AVAILABLE = numba is not None
 
 if AVAILABLE and "NUMBA_THREADING_LAYER" not in os.environ:
-    # numba's built-in layer: its default would pick GNU OpenMP where libgomp is installed,
-    # which kills a forked child that runs a parallel kernel (multiprocessing's default
-    # start method on Linux, and the fuzz tests' isolation); the workqueue survives a fork.
-    # It must not be entered from two threads at once: _parallel_slot below.
-    numba.config.THREADING_LAYER = "workqueue"
+    # TBB if installed, else numba's workqueue: its default would pick GNU OpenMP where
+    # libgomp is installed, which kills a forked child that runs a parallel kernel
+    # (multiprocessing's default start method on Linux, the fuzz tests' isolation). The
+    # workqueue must not be entered from two threads at once: _parallel_slot below.
+    numba.config.THREADING_LAYER = "forksafe"
 
 #: One thread at a time runs the parallel variants; another thread meanwhile runs the
 #: one-thread ones (a Dask worker's threads, the pipeline of decompose_many).
@@ -62,7 +63,7 @@ def _jit(fn, parallel: bool = True):
         # a renamed copy: numba's disk cache is keyed by the function's name and line, not
         # by the parallel flag, so the one-thread variant would load the parallel code
         name = fn.__name__ + "_one_thread"
-        code = fn.__code__.replace(co_name=name, co_qualname=name)
+        code = fn.__code__.replace(co_name=name)      # co_qualname: Python 3.11+ only
         fn = types.FunctionType(code, fn.__globals__, name, fn.__defaults__, fn.__closure__)
         fn.__qualname__ = name
     return numba.njit(parallel=parallel, cache=True, fastmath=False, nogil=True)(fn)

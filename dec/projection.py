@@ -1077,10 +1077,7 @@ class HodgeDecomposer:
         block's checks (:meth:`_iter_pipelined`): blocks of several fields through the
         compiled complement pass, and a second core."""
         core = self.core
-        comp = core.complement_range
-        fast = comp is not None and core.inner.diagonal is not None and all(
-            isinstance(r, OperatorRange) and r.potential is not None
-            for r in core.ranges if r is not comp)
+        fast = _fast_pass(core)
         return fast and (os.cpu_count() or 1) > 1 and \
             _compiled_pass(core, self._harmonic_matrix(), chunk)
 
@@ -1103,13 +1100,13 @@ class HodgeDecomposer:
             first = 0
             it = iter(fields)
             while True:
-                buf = list(itertools.islice(it, chunk))
-                if not buf:
-                    break
-                count = len(buf)                  # _many_stage empties buf
                 try:
+                    buf = list(itertools.islice(it, chunk))
+                    if not buf:
+                        break
+                    count = len(buf)              # _many_stage empties buf
                     stage = self._many_stage(fields, buf, first)
-                except ValueError:
+                except Exception:                 # a refused field, a failing read or solve
                     if pending is not None:       # the results before the refused field
                         yield from pending.result()
                         pending = None
@@ -1219,11 +1216,8 @@ class HodgeDecomposer:
             # 2^(e-1) <= top < 2^e: always finite, even for top near the float64 maximum
             unit[big] = power_of_two_unit(top[big])
             X = X / unit
-        ip = core.inner
         comp = core.complement_range
-        fast = comp is not None and ip.diagonal is not None and all(
-            isinstance(r, OperatorRange) and r.potential is not None
-            for r in core.ranges if r is not comp)
+        fast = _fast_pass(core)
         compiled = fast and _compiled_pass(core, H, k)
         with self._timed("solve"):
             if compiled:           # the solved part A p is made in the compiled pass
@@ -1232,7 +1226,20 @@ class HodgeDecomposer:
             else:
                 parts, pots = core.project_ranges(X)
         self.timings["solve"] /= k
-        return _BlockStage(X, xs, infos, unit, parts, pots, H, fast, compiled)
+        # this block's solver statistics and timings, taken now: the pipelined
+        # decompose_many makes its results on another thread while the next block solves
+        solved = [r for r in core.ranges if not isinstance(r, PointwiseRange)
+                  and (r is not comp or r.factored)]
+        solvers = {r.name: {"backend": r.backend, "nbytes": r.nbytes,
+                            **_iteration_info(getattr(r, "solver", None))} for r in solved}
+        return _BlockStage(X, xs, infos, unit, parts, pots, H, fast, compiled,
+                           dict(self.timings), solved, solvers, self._solve_details())
+
+    def _solve_details(self) -> dict:
+        """Report entries of the solver state right after a block's solves (e.g. the
+        explicit decomposition's ``poisson_incompatibility``); they override those of
+        ``_report_details``, which may run later, on another thread."""
+        return {}
 
     def _block_finish(self, st: _BlockStage, *, batch: bool = False,
                       alloc: Callable = np.empty, serial: bool = False) -> list:
@@ -1269,10 +1276,7 @@ class HodgeDecomposer:
             (parts, pots, remainder, absorb, names, ortho, nx, den, off_norm, recon, kernel,
              complement_res, comp_rhs, comp_scale) = self._block_checks(X, parts, pots, H,
                                                                         coeffs)
-        solved = [r for r in core.ranges if not isinstance(r, PointwiseRange)
-                  and (r is not comp or r.factored)]
-        solvers = {r.name: {"backend": r.backend, "nbytes": r.nbytes,
-                            **_iteration_info(getattr(r, "solver", None))} for r in solved}
+        solved, solvers = st.solved, st.solvers
         # note: with the remainder absorbed (``remainder_part``) the parts sum to x by
         # construction and reconstruction_residual is round-off only; the checks that can
         # fail are then the orthogonality (the absorbed remainder against the other parts)
@@ -1281,7 +1285,7 @@ class HodgeDecomposer:
         return self._block_results(X, xs, infos, parts, pots, remainder, absorb, names,
                                    ortho, den, off_norm, recon, kernel, complement_res,
                                    comp_rhs, comp_scale, coeffs, unit, solved, solvers,
-                                   checks_time, batch)
+                                   checks_time, batch, st.timings, st.details)
 
     def _block_checks(self, X, parts, pots, H, coeffs):
         """The complement part (if any), the harmonic part and every check of a block,
@@ -1384,7 +1388,8 @@ class HodgeDecomposer:
 
     def _block_results(self, X, xs, infos, parts, pots, remainder, absorb, names, ortho, den,
                        off_norm, recon, kernel, complement_res, comp_rhs, comp_scale, coeffs,
-                       unit, solved, solvers, checks_time, batch) -> list:
+                       unit, solved, solvers, checks_time, batch, timings=None,
+                       solve_details=None) -> list:
         """One result per column of the block (views of its columns, in the field's units)."""
         n, k = X.shape
         ip, cert = self.core.inner, self.certificate
@@ -1408,6 +1413,7 @@ class HodgeDecomposer:
                 details["complement_part"] = comp.name
             # relative checks of the variant on the field in its units
             details.update(self._report_details(X[:, j], parts_j, parts_j["harmonic"]))
+            details.update(solve_details or {})
             if comp is not None:
                 # the complement range's potential, solved on first access (its factor too),
                 # from A^T M y made now or from the private copy of x: a returned part
@@ -1424,7 +1430,8 @@ class HodgeDecomposer:
                 rem_j = rem_j * u
             if batch:
                 details["batch_size"] = k
-            self.timings["checks"] = checks_time / k + time.perf_counter() - t
+            checks = checks_time / k + time.perf_counter() - t
+            self.timings["checks"] = checks
             report = HodgeReport(
                 kind=self.kind, parts=tuple(names), inner_product=ip.name,
                 expected_harmonic_dim=cert.expected_dim, harmonic_dim=int(d),
@@ -1436,7 +1443,8 @@ class HodgeDecomposer:
                 kernel_remainder=float(kernel[j]),
                 backend=solved[0].backend if solved else None,
                 solvers={name: dict(v) for name, v in solvers.items()},
-                timings=dict(self.timings), certificate=cert,
+                timings={**(self.timings if timings is None else timings),
+                         "checks": checks}, certificate=cert,
                 details=details)
             out.append(self._make_result(parts_j, pots_j, rem_j, report, x))
         return out
@@ -1453,7 +1461,8 @@ class BlockPool:
     is not reused. At most :attr:`per_shape` blocks of each shape are kept (others are
     allocated as usual); :meth:`clear` drops them."""
 
-    per_shape = 8
+    per_shape = 12      # three chunks of four blocks: the results being yielded, the block
+    #                     being finished on the second thread, the next block being prepared
 
     def __init__(self) -> None:
         import threading
@@ -1530,6 +1539,10 @@ class _BlockStage:
     H: Any
     fast: bool                  # the complement pass (diagonal M, a complement range)
     compiled: bool              # ... in dec.kernels
+    timings: dict               # self.timings right after the solve
+    solved: list                # the ranges solved (reported under "solvers")
+    solvers: dict               # their statistics after this block's solve
+    details: dict               # _solve_details() after this block's solve
 
 
 @dataclass
@@ -1560,6 +1573,23 @@ def _dense_basis(H):
     """The dense array of a harmonic basis (``H`` itself, or a factored basis's ``dense``),
     or None."""
     return H if isinstance(H, np.ndarray) else getattr(H, "dense", None)
+
+
+def _plain_projection(r) -> bool:
+    r"""Whether the part of ``r`` is ``A p`` of its potential (``OperatorRange.project``, not
+    replaced by a subclass or an instance attribute): the identities of
+    :func:`_complement_pass` (:math:`\langle A p, y\rangle_M = p \cdot A^T M y`, ...) hold
+    only then; any other part is checked from its own Gram sums (``_block_checks``)."""
+    return (isinstance(r, OperatorRange) and r.potential is not None
+            and "project" not in vars(r) and type(r).project is OperatorRange.project)
+
+
+def _fast_pass(core: ProjectionCore) -> bool:
+    """Whether a block takes :func:`_complement_pass`: a complement range, a diagonal inner
+    product, and every other range a plain operator range (:func:`_plain_projection`)."""
+    comp = core.complement_range
+    return comp is not None and core.inner.diagonal is not None and all(
+        _plain_projection(r) for r in core.ranges if r is not comp)
 
 
 def _compiled_pass(core: ProjectionCore, H, k: int) -> bool:

@@ -847,6 +847,10 @@ class Decomposer(HodgeDecomposer):
         })
         return out
 
+    def _solve_details(self) -> dict:
+        return {"poisson_incompatibility": max(r.solver.last_incompatibility
+                                               for r in self.core.ranges if r.factored)}
+
     def _boundary_residual(self, h: np.ndarray, x: np.ndarray) -> float:
         r"""How far the harmonic part is from its boundary condition, relative to the input:
         :math:`(\sum_e w_t (h_t \cdot u_e)^2)^{1/2} / |x|_M` over the boundary edges ``e``

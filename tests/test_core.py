@@ -438,6 +438,32 @@ class _WrongSolve(Decomposer):
         return ranges
 
 
+class _LeakyPart(Decomposer):
+    """Broken: the curl-free part gets a co-gradient added (its potential is right), so
+    D y = 0 and H^T M y = 0 still hold: only the parts' own orthogonality can see it."""
+
+    def _build_ranges(self):
+        ranges = super()._build_ranges()
+        rng = ranges[0]
+        project = rng.project
+
+        def wrong(x):
+            p, f = project(x)
+            return p + 0.3 * (self._ops["JG_E"] @ (self._ops["C"] @ x)), f
+        rng.project = wrong
+        return ranges
+
+
+def test_a_part_that_is_not_its_potentials_image_fails_the_orthogonality():
+    V, F = P.torus()
+    dcp = _LeakyPart(V, F)
+    stack = [random_tangent_field(V, F, seed=s) for s in range(3)]
+    for rep in [dcp.decompose(stack[0]).report] + [
+            r.report for r in dcp.decompose_many(stack)]:
+        assert rep["complement_residual"] < 1e-12          # what the leak does not change
+        assert rep.orthogonality["curl_free.div_free"] > 1e-3 and not rep.passed
+
+
 @pytest.mark.parametrize("broken", [_WrongPotential, _WrongSolve])
 def test_complement_residual_fails_on_a_wrong_curl_free_part(broken):
     V, F = P.torus()

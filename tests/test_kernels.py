@@ -110,3 +110,13 @@ def test_kernels_from_two_threads_and_after_a_fork():
         os._exit(0 if ok else 3)
     _, status = os.waitpid(pid, 0)
     assert os.WIFEXITED(status) and os.WEXITSTATUS(status) == 0
+
+
+def test_one_thread_variants_have_their_own_disk_cache():
+    """numba's disk cache keys a function by its name and line, not by ``parallel``: the
+    one-thread variants must not share the parallel ones' cache files."""
+    for par, ser in ((kernels._complement_rows_jit, kernels._complement_rows_serial),
+                     (kernels._csr_times_block_jit, kernels._csr_times_block_serial),
+                     (kernels._tangent_block_jit, kernels._tangent_block_serial)):
+        assert par.targetoptions.get("parallel") and not ser.targetoptions.get("parallel")
+        assert par._cache._cache_file._index_name != ser._cache._cache_file._index_name

@@ -336,3 +336,73 @@ def test_pipelined_and_one_thread_paths_agree(torus, monkeypatch):
         assert len(got) == 3                  # the first chunk's results came out first
         for v, res in zip(fields[:3], got, strict=True):
             assert_same(res, dcp.decompose(v))
+
+
+def test_pipelined_reports_carry_their_own_blocks_statistics(torus):
+    """The second thread makes block i's results while block i + 1 solves: each result's
+    poisson_incompatibility and timings["solve"] are those of its own block's solve."""
+    import time
+
+    V, F, _ = torus
+    dcp = Decomposer(V, F)
+    if not dcp._pipelined(3):
+        pytest.skip("one core or no numba: the pipeline is not used")
+    solve, results = dcp._block_solve, dcp._block_results
+    seen = []
+
+    def recorded(X, infos, tops=None):
+        st = solve(X, infos, tops)
+        seen.append((dcp.timings["solve"],
+                     dcp.core.ranges[0].solver.last_incompatibility))
+        return st
+
+    def slow(*args, **kwargs):          # the next block's solve ends before these results
+        time.sleep(0.2)
+        return results(*args, **kwargs)
+
+    dcp._block_solve, dcp._block_results = recorded, slow
+    out = list(dcp.decompose_many(iter(tangent_fields(V, F, 9, seed=7)), chunk_size=3))
+    assert len(seen) == 3 and len({s[1] for s in seen}) == 3
+    for j, res in enumerate(out):
+        assert res.report.timings["solve"] == seen[j // 3][0]
+        assert res.report["poisson_incompatibility"] == seen[j // 3][1]
+
+
+def test_results_before_a_failing_read_come_out_first(torus):
+    V, F, dcp = torus
+    fields = tangent_fields(V, F, 6, seed=8)
+
+    def frames():
+        for i, v in enumerate(fields):
+            if i == 4:
+                raise OSError("frame 4 unreadable")
+            yield v
+
+    got = []
+    with pytest.raises(OSError, match="frame 4"):
+        for res in dcp.decompose_many(frames(), chunk_size=3):
+            got.append(res)
+    assert len(got) == 3                      # as the one-thread path
+
+
+def test_block_pool_serves_a_long_run_after_the_first_chunks(torus):
+    """A long run whose results are dropped as they come allocates blocks only for its
+    first chunks (the pipeline has three chunks' blocks alive at once)."""
+    from dec.projection import BlockPool
+
+    V, F, _ = torus
+    dcp = Decomposer(V, F)
+    fresh = []
+    take = BlockPool.take
+
+    def counting(self, shape):
+        kept = {id(b) for blocks in self._blocks.values() for b in blocks}
+        out = take(self, shape)
+        fresh.append(id(out) not in kept)
+        return out
+
+    dcp.block_pool.take = counting.__get__(dcp.block_pool)
+    fields = list(tangent_fields(V, F, 3, seed=9)) * 12
+    for _ in dcp.decompose_many(iter(fields), chunk_size=3):
+        pass
+    assert len(fresh) >= 4 * 12 and not any(fresh[4 * 4:])
