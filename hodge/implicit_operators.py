@@ -68,8 +68,16 @@ def gradient_3d(V: np.ndarray, T: np.ndarray, n_vertices: int, *,
     g = tet_gradients(V, T) if gradients is None else gradients
     k = len(T)
     data = np.ascontiguousarray(g.transpose(0, 2, 1)).reshape(-1)       # [t, c, i]
-    indices = np.broadcast_to(T[:, None, :], (k, 3, 4)).reshape(-1)
-    return sp.csr_matrix((data, indices, np.arange(0, 12 * k + 1, 4)), shape=(3 * k, n_vertices))
+    return sp.csr_matrix((data, _gradient_indices(T, n_vertices),
+                          np.arange(0, 12 * k + 1, 4, dtype=_index_dtype(12 * k))),
+                         shape=(3 * k, n_vertices))
+
+
+def _gradient_indices(T: np.ndarray, n_vertices: int) -> np.ndarray:
+    """Column indices of the gradient pattern, ``T[t, i]`` for row ``(t, c)``, made in
+    scipy's index type (no int64 copy cast afterwards: 12 entries per tet)."""
+    Ti = np.asarray(T).astype(_index_dtype(n_vertices), copy=False)
+    return np.broadcast_to(Ti[:, None, :], (len(Ti), 3, 4)).reshape(-1)
 
 
 def projected_gradient(V: np.ndarray, T: np.ndarray, n_vertices: int, normals: np.ndarray, *,
@@ -85,8 +93,9 @@ def projected_gradient(V: np.ndarray, T: np.ndarray, n_vertices: int, normals: n
     k = len(T)
     gp = g - np.einsum("tic,tc->ti", g, normals)[:, :, None] * normals[:, None, :]
     data = np.ascontiguousarray(gp.transpose(0, 2, 1)).reshape(-1)      # [t, c, i]
-    indices = np.broadcast_to(T[:, None, :], (k, 3, 4)).reshape(-1)
-    return sp.csr_matrix((data, indices, np.arange(0, 12 * k + 1, 4)), shape=(3 * k, n_vertices))
+    return sp.csr_matrix((data, _gradient_indices(T, n_vertices),
+                          np.arange(0, 12 * k + 1, 4, dtype=_index_dtype(12 * k))),
+                         shape=(3 * k, n_vertices))
 
 
 def level_set_normals(V: np.ndarray, T: np.ndarray, values: np.ndarray, *,
