@@ -443,15 +443,18 @@ class ImplicitDecomposer(HodgeDecomposer):
             return PSDSolver(N, shift=RANGE_SHIFT if shift is None else shift,
                              backend=backend)
 
-        inv = sp.diags(1.0 / self.M)
+        # W = M^-1 C_phi^T: the transpose with its rows scaled in place, and L_F = C_phi W
+        # (one sparse product; diag @ C^T and C @ diag @ C^T were two more at 1e6 tets)
+        W = self.C_phi.T.tocsr()
+        W.data *= np.repeat(1.0 / self.M, np.diff(W.indptr))
         return [
             PointwiseRange("normal", self._normal),
             OperatorRange("curl_free", self.G_phi, inner=ip,
                           solver=lambda N: psd(N, GRAD_SHIFT), potential="f",
                           residual_scale=True, timings=self.timings,
                           timing_key="factor_grad"),
-            OperatorRange("div_free", (inv @ self.C_phi.T).tocsr(), adjoint=self.C_phi,
-                          normal_matrix=(self.C_phi @ inv @ self.C_phi.T).tocsr(), inner=ip,
+            OperatorRange("div_free", W, adjoint=self.C_phi,
+                          normal_matrix=(self.C_phi @ W).tocsr(), inner=ip,
                           solver=psd, potential="g", residual_scale=True,
                           timings=self.timings, timing_key="factor_rot"),
         ]
