@@ -774,10 +774,10 @@ class SingularSPDSolver(_FactorMemory):
             return X.copy()
         if self._whole:
             if self.n_blocks == 1:
-                # the column means as one BLAS product (numpy's mean over axis 0 of an
-                # (n, k) block is a strided reduction: 20 ms against 2 ms at n = 5e5, k = 8)
-                mean = (np.ones(len(X)) @ X) / len(X) if X.ndim == 2 else X.mean()
-                return X - mean
+                # (numpy's mean, not a BLAS product with ones, which was faster for blocks but
+                # summed in another order: the pinned residual of the far-flung-vertex mesh of
+                # tests/test_hostile.py, 1.0e-6 at the threshold, then fell on the other side)
+                return X - X.mean(axis=0)
             return X - (self._mean_op @ X)[self._labels]
         out = X.copy()
         Xk = X[self._rows]
