@@ -1707,6 +1707,22 @@ def _complement_pass(core: ProjectionCore, X: np.ndarray, parts: dict, pots: dic
     return _ComplementChecks(out, ortho, nx, cy, recon, complement_res, comp_rhs)
 
 
+def _subtract_parts(x, parts, h, y):
+    """``y = (x - sum of parts) - h`` in place; returns the gap ``((x - parts) - y) - h`` in
+    the order of the reconstruction sum (round-off: what the reconstruction check measures)."""
+    if parts:
+        np.subtract(x, parts[0], out=y)
+        for p in parts[1:]:
+            y -= p
+    else:
+        np.copyto(y, x)
+    gap = y.copy()
+    y -= h
+    gap -= y
+    gap -= h
+    return gap
+
+
 def _complement_vector(X, P, Hd, Hb, Y, coeffs, w, omegas):
     """:func:`_complement_rows_numpy` for one field (``(n, 1)`` blocks), without ``H^T M y``
     (the caller's ``inner``)."""
@@ -1715,16 +1731,7 @@ def _complement_vector(X, P, Hd, Hb, Y, coeffs, w, omegas):
         np.matmul(Hd, coeffs[:, 0], out=hb)
     elif not coeffs.shape[0]:
         hb.fill(0.0)
-    if P:
-        np.subtract(x, P[0][:, 0], out=y)
-        for Pa in P[1:]:
-            y -= Pa[:, 0]
-    else:
-        np.copyto(y, x)
-    gap = y.copy()
-    y -= hb
-    gap -= y
-    gap -= hb
+    gap = _subtract_parts(x, [Pa[:, 0] for Pa in P], hb, y)
     x2 = x * x
     sums = np.array([[x2.sum()], [w @ x2]] + [[o @ x2] for o in omegas])
     return sums, np.array([gap @ gap]), np.zeros((coeffs.shape[0], 1))
@@ -1750,17 +1757,7 @@ def _complement_rows_numpy(X, P, Hd, Hb, Y, coeffs, weights, Hw):
         elif not d:
             hb.fill(0.0)
         yb = Y[lo:hi]
-        # y = (x - sum of the solved parts) - h; the gap ((x - parts) - y) - h
-        if P:
-            np.subtract(xb, P[0][lo:hi], out=yb)
-            for Pa in P[1:]:
-                yb -= Pa[lo:hi]
-        else:
-            np.copyto(yb, xb)
-        gap = yb.copy()
-        yb -= hb
-        gap -= yb
-        gap -= hb
+        gap = _subtract_parts(xb, [Pa[lo:hi] for Pa in P], hb, yb)
         np.multiply(gap, gap, out=gap)
         gg += gap.sum(axis=0)
         np.multiply(xb, xb, out=gap)                    # gap's buffer: x^2

@@ -407,51 +407,53 @@ def test_certificate_sees_a_co_gradient_without_the_edge_factor(div_free):
     assert good_dcp.core.ranges[1].factored == (div_free == "solve")
 
 
-class _WrongPotential(Decomposer):
-    """Broken: the curl-free solve returns 0.9 of the potential."""
+class _BrokenRange(Decomposer):
+    """A decomposer whose curl-free range has one method replaced by ``broken(orig)``."""
+
+    method = "project"
+
+    def broken(self, orig):  # pragma: no cover - abstract
+        raise NotImplementedError
 
     def _build_ranges(self):
         ranges = super()._build_ranges()
         rng = ranges[0]
-        project = rng.project
+        setattr(rng, self.method, self.broken(getattr(rng, self.method)))
+        return ranges
 
+
+class _WrongPotential(_BrokenRange):
+    """Broken: the curl-free solve returns 0.9 of the potential."""
+
+    def broken(self, project):
         def wrong(x):
             p, f = project(x)
             return 0.9 * p, 0.9 * f
-        rng.project = wrong
-        return ranges
+        return wrong
 
 
-class _WrongSolve(Decomposer):
+class _WrongSolve(_BrokenRange):
     """Broken below the projection: the curl-free solve's potential is 0.9 of the right one
     (the path where the compiled pass makes the part from the potential)."""
 
-    def _build_ranges(self):
-        ranges = super()._build_ranges()
-        rng = ranges[0]
-        potential = rng._potential
+    method = "_potential"
 
+    def broken(self, potential):
         def wrong(x, floor=False):
             b, f = potential(x, floor)
             return b, 0.9 * f
-        rng._potential = wrong
-        return ranges
+        return wrong
 
 
-class _LeakyPart(Decomposer):
+class _LeakyPart(_BrokenRange):
     """Broken: the curl-free part gets a co-gradient added (its potential is right), so
     D y = 0 and H^T M y = 0 still hold: only the parts' own orthogonality can see it."""
 
-    def _build_ranges(self):
-        ranges = super()._build_ranges()
-        rng = ranges[0]
-        project = rng.project
-
+    def broken(self, project):
         def wrong(x):
             p, f = project(x)
             return p + 0.3 * (self._ops["JG_E"] @ (self._ops["C"] @ x)), f
-        rng.project = wrong
-        return ranges
+        return wrong
 
 
 def test_a_part_that_is_not_its_potentials_image_fails_the_orthogonality():
