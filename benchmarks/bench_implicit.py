@@ -32,14 +32,18 @@ row. If a listed resolution no longer passes, the next ones are tried. Hence ``-
 defaults to 1100: the torus's smallest band only (the dense oracle takes about 5 min and 3.5 GB
 there on 2 cores); 0 skips the reference.
 
+``--keep-freed-memory`` runs each case with glibc keeping freed memory in the process
+(:data:`KEEP_FREED_MEMORY`), to measure what touching fresh memory costs (on the 2-core
+virtual machine of these measurements, whose freed pages go back to its host, 2-3 s per GB).
+
 ``--demo`` also times the command ``hodge demo`` (wall time, interpreter start, imports and
 its pictures included) and, in a fresh interpreter with the imports excluded, the implicit
 part of it (the default torus band, the decomposer and one random field with its
 certificate).
 
 Usage: ``python benchmarks/bench_implicit.py [--max 1e5] [--ref-max 1100]
-[--shapes torus wireframe] [--demo] [--json]``. The issue-11 target line (wireframe at 1e6
-tets) needs ``--max 1e6 --shapes wireframe``.
+[--shapes torus wireframe] [--demo] [--keep-freed-memory] [--json]``. The issue-11 target
+line (wireframe at 1e6 tets) needs ``--max 1e6 --shapes wireframe``.
 """
 
 from __future__ import annotations
@@ -196,9 +200,17 @@ def run_reference(shape: str, target: float) -> dict:
             "dense_peak_MB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
 
 
-def _sub(flag: str, shape: str, target: float) -> dict | str:
+#: Environment of ``--keep-freed-memory``: glibc serves every allocation from its heap and
+#: never gives freed memory back to the kernel, so that memory freed and allocated again is
+#: not fresh (on a virtual machine that reports free pages to its host, touching fresh
+#: memory costs 2-3 s per GB; see docs/implicit.md). The process keeps its peak resident.
+KEEP_FREED_MEMORY = {"MALLOC_MMAP_MAX_": "0", "MALLOC_TRIM_THRESHOLD_": str(1 << 40)}
+
+
+def _sub(flag: str, shape: str, target: float, env: dict | None = None) -> dict | str:
     out = subprocess.run([sys.executable, __file__, flag, shape, repr(target)],
-                         capture_output=True, text=True)
+                         capture_output=True, text=True,
+                         env=None if env is None else {**os.environ, **env})
     if out.returncode != 0:
         lines = out.stderr.strip().splitlines()
         return lines[-1] if lines else f"exit code {out.returncode}"
@@ -271,6 +283,10 @@ def main(argv=None) -> int:
     ap.add_argument("--shapes", nargs="+", default=["torus", "wireframe"],
                     choices=sorted(CASES))
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--keep-freed-memory", action="store_true",
+                    help="run each case with glibc keeping freed memory in the process "
+                         "(MALLOC_MMAP_MAX_=0, MALLOC_TRIM_THRESHOLD_=2^40): measures what "
+                         "touching fresh memory costs on this machine")
     ap.add_argument("--demo", action="store_true",
                     help="also time the command `hodge demo` (target < 3 s)")
     ap.add_argument("--case", nargs=2, help=argparse.SUPPRESS)
@@ -293,7 +309,8 @@ def main(argv=None) -> int:
                 failures.append(f"{shape} ~{target:.0e}: no band of this size passes the "
                                 "topology check (see the module docstring)")
                 continue
-            r = _sub("--case", shape, target)
+            r = _sub("--case", shape, target,
+                     KEEP_FREED_MEMORY if args.keep_freed_memory else None)
             if isinstance(r, str):
                 failures.append(f"{shape} ~{target:.0e}: failed: {r}")
                 continue
@@ -317,6 +334,8 @@ def main(argv=None) -> int:
     load = (load0, os.getloadavg()[0])
     threads = {k: os.environ[k] for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")
                if k in os.environ}
+    if args.keep_freed_memory:
+        threads.update(KEEP_FREED_MEMORY)
     if args.json:
         print(json.dumps({"rows": rows, "reference": refs, "exponents": fits,
                           "notes": failures, "load_average": load, "cpus": os.cpu_count(),
