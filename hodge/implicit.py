@@ -78,6 +78,7 @@ import scipy.sparse as sp
 from dec import TopologyError
 from dec._validate import as_field, as_int, as_real
 from dec.geometry import TINY, tangent_frames, triangle_areas
+from dec.pages import small_pages
 from dec.projection import (
     Check,
     HarmonicSpace,
@@ -350,6 +351,17 @@ class ImplicitDecomposer(HodgeDecomposer):
                  lam: float = 1.0, edge_shift: float = 1e-10, weights: str | None = None,
                  metric: str | None = None, cross_check: bool | None = None,
                  remainder: str = "curl_free") -> None:
+        # the operators are some 2 GB of new arrays at 1e6 tets: made with small pages, as
+        # the core makes its factors, samples and parts (dec.pages: NumPy's huge-page advice
+        # makes the kernel compact memory on their first touch)
+        with small_pages():
+            self._setup(band, harmonic=harmonic, samples=samples, max_samples=max_samples,
+                        seed=seed, backend=backend, lam=lam, edge_shift=edge_shift,
+                        weights=weights, metric=metric, cross_check=cross_check,
+                        remainder=remainder)
+
+    def _setup(self, band, *, harmonic, samples, max_samples, seed, backend, lam, edge_shift,
+               weights, metric, cross_check, remainder) -> None:
         if harmonic not in ("rayleigh", "report"):
             raise ValueError(f"harmonic must be 'rayleigh' or 'report', got {harmonic!r}")
         if weights is not None and metric is not None and weights != metric:

@@ -78,6 +78,7 @@ from dec._validate import as_int, as_real
 from dec.complex import SimplicialComplex
 from dec.errors import TopologyError
 from dec.geometry import ROUNDOFF_RTOL, tet_interpolant_gradients, tet_signed_volumes
+from dec.pages import small_pages
 from dec.primitives import kuhn_grid
 from meshing import memory as mem
 from meshing.marching import LevelSetMesh, _check_inputs, marching_tets
@@ -802,6 +803,17 @@ def tet_band(phi, resolution: int | None = None, bounds=None, level: float = 0.0
         The band, its boundary or the level-set mesh have the wrong topology (the message says
         which numbers differ and what to change).
     """
+    # a band at 1e6 tets is some 1.5 GB of new arrays: made with small pages (dec.pages:
+    # NumPy's huge-page advice makes the kernel compact memory on their first touch)
+    with small_pages():
+        return _tet_band(phi, resolution, bounds, level, width, rings, snap=snap, genus=genus,
+                         check=check, betti=betti, lipschitz=lipschitz, narrow=narrow,
+                         max_memory=max_memory)
+
+
+def _tet_band(phi, resolution, bounds, level, width, rings, *, snap, genus, check, betti,
+              lipschitz, narrow, max_memory) -> Band:
+    """:func:`tet_band` (its arguments as given)."""
     from meshing.shapes import Shape
 
     t0 = time.perf_counter()
