@@ -30,7 +30,14 @@ from contextlib import contextmanager
 
 import numpy as np
 
-__all__ = ["AVAILABLE", "ROWS", "complement_rows", "csr_times_block", "tangent_block"]
+__all__ = ["AVAILABLE", "MIN_ENTRIES", "ROWS", "complement_rows", "csr_times_block",
+           "tangent_block"]
+
+#: Entries of a block from which :func:`dec.projection.sparse_times` uses the compiled
+#: product: smaller products (the certificate's few columns on a small mesh) stay in scipy
+#: and do not load numba (loading the cached kernels costs about 0.2-0.5 s per process,
+#: compiling them once per installation about 20 s).
+MIN_ENTRIES = 1 << 20
 
 #: Rows per parallel block (its sums are kept apart, then added in order).
 ROWS = 1 << 14

@@ -1257,7 +1257,7 @@ class HodgeDecomposer:
         t = time.perf_counter()
         if not d:
             coeffs = np.zeros((0, k))
-        elif compiled:
+        elif fast and _dense_basis(H) is not None:
             coeffs = core._weighted_basis(_dense_basis(H)).T @ X     # one product: H^T M x
         else:
             coeffs = ip.inner(H, X)
@@ -1563,8 +1563,9 @@ def sparse_times(A, B, parallel: bool = True):
     through the compiled product (:func:`dec.kernels.csr_times_block`; rows in parallel
     unless ``parallel=False``)."""
     if (kernels.AVAILABLE and isinstance(B, np.ndarray) and B.ndim == 2 and B.shape[1] > 1
-            and B.dtype == np.float64 and B.flags.c_contiguous and sp.isspmatrix_csr(A)
-            and A.dtype == np.float64 and A.has_canonical_format):
+            and B.size >= kernels.MIN_ENTRIES and B.dtype == np.float64
+            and B.flags.c_contiguous and sp.isspmatrix_csr(A) and A.dtype == np.float64
+            and A.has_canonical_format):
         return kernels.csr_times_block(A, B, parallel=parallel)
     return A @ B
 
@@ -1594,8 +1595,9 @@ def _fast_pass(core: ProjectionCore) -> bool:
 
 def _compiled_pass(core: ProjectionCore, H, k: int) -> bool:
     """Whether :func:`_complement_pass` can run compiled: a block of several fields (one
-    field takes the numpy path: no compilation for a single decomposition), numba, one
-    solved range (a CSR operator with a potential) and a dense harmonic basis (or none)."""
+    field takes the numpy path, measured faster at 1e6 faces: 0.24-0.26 s against 0.34-0.43
+    s per further field), numba, one solved range (a CSR operator with a potential) and a
+    dense harmonic basis (or none)."""
     if not kernels.AVAILABLE or k < 2:
         return False
     solved = [r for r in core.ranges if r is not core.complement_range]
@@ -1642,7 +1644,7 @@ def _complement_pass(core: ProjectionCore, X: np.ndarray, parts: dict, pots: dic
                                           Hd if dense_h else None, Hb, Y, coeffs,
                                           ip.diagonal, [r.schur_weights for r in solved])
         if dense_h:
-            cy = ip.inner(H, Y)
+            cy = core._weighted_basis(Hd).T @ Y                      # H^T M y, one product
         weights = Hw = None
     else:
         # [1, w, omega_r...]: the norms of x as one product per step
