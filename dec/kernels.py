@@ -23,6 +23,7 @@ same results).
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import threading
 import types
@@ -30,7 +31,7 @@ from contextlib import contextmanager
 
 import numpy as np
 
-__all__ = ["AVAILABLE", "MIN_ENTRIES", "ROWS", "complement_rows", "csr_times_block",
+__all__ = ["AVAILABLE", "MIN_COLUMNS", "MIN_ENTRIES", "ROWS", "complement_rows", "csr_times_block",
            "tangent_block"]
 
 #: Entries of a block from which :func:`dec.projection.sparse_times` uses the compiled
@@ -38,34 +39,57 @@ __all__ = ["AVAILABLE", "MIN_ENTRIES", "ROWS", "complement_rows", "csr_times_blo
 #: and do not load numba (loading the cached kernels costs about 0.2-0.5 s per process,
 #: compiling them once per installation about 20 s).
 MIN_ENTRIES = 1 << 20
+#: ... and of at least this many columns (a genus-1 certificate's two columns stay in scipy:
+#: loading numba costs about 0.2 GB of memory, which the 1e7-face single-field run, at 16 GB,
+#: does not have).
+MIN_COLUMNS = 4
 
 #: Rows per parallel block (its sums are kept apart, then added in order).
 ROWS = 1 << 14
 #: Faces per sub-block of :func:`tangent_block`.
 SUB = 256
 
-try:
-    import numba
-except ImportError:  # pragma: no cover - numba is a dependency
-    numba = None
-
-AVAILABLE = numba is not None
-
-if AVAILABLE and "NUMBA_THREADING_LAYER" not in os.environ:
-    # TBB if installed, else numba's workqueue: its default would pick GNU OpenMP where
-    # libgomp is installed, which kills a forked child that runs a parallel kernel
-    # (multiprocessing's default start method on Linux, the fuzz tests' isolation). The
-    # workqueue must not be entered from two threads at once: _parallel_slot below.
-    numba.config.THREADING_LAYER = "forksafe"
+#: Whether numba is installed (it is imported on the first compiled call, not with
+#: :mod:`dec`: 0.16 s and 50 MB that single decompositions do not need).
+AVAILABLE = importlib.util.find_spec("numba") is not None
+numba = None            # the module once loaded (the kernels' bodies refer to numba.prange)
+_load_lock = threading.RLock()
+_dispatchers: dict = {}
 
 #: One thread at a time runs the parallel variants; another thread meanwhile runs the
 #: one-thread ones (a Dask worker's threads, the pipeline of decompose_many).
 _parallel_slot = threading.Lock()
 
 
+def _numba():
+    """Import numba (once) and choose its threading layer."""
+    global numba
+    with _load_lock:
+        if numba is None:
+            import numba as nb
+
+            if "NUMBA_THREADING_LAYER" not in os.environ:
+                # TBB if installed, else numba's workqueue: its default would pick GNU
+                # OpenMP where libgomp is installed, which kills a forked child that runs a
+                # parallel kernel (multiprocessing's default start method on Linux, the
+                # fuzz tests' isolation). The workqueue must not be entered from two
+                # threads at once: _parallel_slot.
+                nb.config.THREADING_LAYER = "forksafe"
+            numba = nb
+        return numba
+
+
+def _kernel(fn, parallel: bool):
+    """The numba dispatcher of ``fn`` (made on first use)."""
+    key = (fn.__name__, parallel)
+    with _load_lock:
+        if key not in _dispatchers:
+            _dispatchers[key] = _jit(fn, parallel)
+        return _dispatchers[key]
+
+
 def _jit(fn, parallel: bool = True):
-    if numba is None:  # pragma: no cover - numba is a dependency
-        return None
+    nb = _numba()
     if not parallel:
         # a renamed copy: numba's disk cache is keyed by the function's name and line, not
         # by the parallel flag, so the one-thread variant would load the parallel code
@@ -73,7 +97,7 @@ def _jit(fn, parallel: bool = True):
         code = fn.__code__.replace(co_name=name)      # co_qualname: Python 3.11+ only
         fn = types.FunctionType(code, fn.__globals__, name, fn.__defaults__, fn.__closure__)
         fn.__qualname__ = name
-    return numba.njit(parallel=parallel, cache=True, fastmath=False, nogil=True)(fn)
+    return nb.njit(parallel=parallel, cache=True, fastmath=False, nogil=True)(fn)
 
 
 def _complement_rows(X, indptr, indices, data, p, Hd, coeffs, W, P, Y, Hb):
@@ -190,27 +214,32 @@ def _tangent_block(V, N, X):
     return tot, ntot
 
 
-_complement_rows_jit = _jit(_complement_rows)
-_csr_times_block_jit = _jit(_csr_times_block)
-_tangent_block_jit = _jit(_tangent_block)
-# one-thread variants (prange is range): for a second Python thread running beside the
-# parallel ones (the workqueue layer must not be entered from two threads)
-_complement_rows_serial = _jit(_complement_rows, parallel=False)
-_csr_times_block_serial = _jit(_csr_times_block, parallel=False)
-_tangent_block_serial = _jit(_tangent_block, parallel=False)
+_KERNELS = {"_complement_rows": _complement_rows, "_csr_times_block": _csr_times_block,
+            "_tangent_block": _tangent_block}
+
+
+def __getattr__(name: str):
+    """``_<kernel>_jit`` / ``_<kernel>_serial``: the parallel and one-thread dispatchers
+    (one-thread variants are compiled from renamed copies: numba's disk cache is keyed by
+    the function's name and line, not by the parallel flag)."""
+    for suffix, parallel in (("_jit", True), ("_serial", False)):
+        base = name[: -len(suffix)]
+        if name.endswith(suffix) and base in _KERNELS:
+            return _kernel(_KERNELS[base], parallel)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 @contextmanager
-def _variant(parallel_fn, serial_fn, parallel: bool):
-    """The parallel variant if asked for and no other thread runs one now, else the
-    one-thread variant."""
+def _variant(fn, parallel: bool):
+    """The parallel dispatcher of ``fn`` if asked for and no other thread runs a parallel
+    kernel now, else the one-thread one."""
     if parallel and _parallel_slot.acquire(blocking=False):
         try:
-            yield parallel_fn
+            yield _kernel(fn, True)
         finally:
             _parallel_slot.release()
     else:
-        yield serial_fn
+        yield _kernel(fn, False)
 
 
 def complement_rows(X, A, p, Hd, coeffs, W, P, Y, Hb, parallel: bool = True):
@@ -219,7 +248,7 @@ def complement_rows(X, A, p, Hd, coeffs, W, P, Y, Hb, parallel: bool = True):
     returns, per column, ``[|x|^2; W^T x^2]`` (``W`` ``(n, c)``, its first column the
     diagonal ``w`` of M), ``|((x - P) - y) - h|^2`` and ``Hd^T M y`` (``(d, k)``). ``P``,
     ``Y``, ``Hb`` are written in place; ``parallel=False``: on the calling thread only."""
-    with _variant(_complement_rows_jit, _complement_rows_serial, parallel) as fn:
+    with _variant(_complement_rows, parallel) as fn:
         return fn(X, A.indptr, A.indices, A.data, p, Hd, coeffs, W, P, Y, Hb)
 
 
@@ -229,7 +258,7 @@ def csr_times_block(A, B, out=None, parallel: bool = True) -> np.ndarray:
     ``parallel=False``."""
     if out is None:
         out = np.empty((A.shape[0], B.shape[1]))
-    with _variant(_csr_times_block_jit, _csr_times_block_serial, parallel) as fn:
+    with _variant(_csr_times_block, parallel) as fn:
         return fn(A.indptr, A.indices, A.data, B, out)
 
 
@@ -243,5 +272,5 @@ def tangent_block(fields, N, X, parallel: bool = True):
     V = List()
     for v in fields:
         V.append(np.ascontiguousarray(v, dtype=np.float64))
-    with _variant(_tangent_block_jit, _tangent_block_serial, parallel) as fn:
+    with _variant(_tangent_block, parallel) as fn:
         return fn(V, N, X)

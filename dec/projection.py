@@ -1257,7 +1257,7 @@ class HodgeDecomposer:
         t = time.perf_counter()
         if not d:
             coeffs = np.zeros((0, k))
-        elif fast and _dense_basis(H) is not None:
+        elif fast and _dense_basis(H) is not None and (compiled or _keep_weighted(H)):
             coeffs = core._weighted_basis(_dense_basis(H)).T @ X     # one product: H^T M x
         else:
             coeffs = ip.inner(H, X)
@@ -1562,12 +1562,24 @@ def sparse_times(A, B, parallel: bool = True):
     """``A @ B``; a C-order float64 block ``B`` of several columns times a CSR ``A`` goes
     through the compiled product (:func:`dec.kernels.csr_times_block`; rows in parallel
     unless ``parallel=False``)."""
-    if (kernels.AVAILABLE and isinstance(B, np.ndarray) and B.ndim == 2 and B.shape[1] > 1
-            and B.size >= kernels.MIN_ENTRIES and B.dtype == np.float64
+    if (kernels.AVAILABLE and isinstance(B, np.ndarray) and B.ndim == 2
+            and B.shape[1] >= kernels.MIN_COLUMNS and B.size >= kernels.MIN_ENTRIES
+            and B.dtype == np.float64
             and B.flags.c_contiguous and sp.isspmatrix_csr(A) and A.dtype == np.float64
             and A.has_canonical_format):
         return kernels.csr_times_block(A, B, parallel=parallel)
     return A @ B
+
+
+#: Entries of ``M H`` up to which a single field's ``H^T M x`` uses a cached ``M H`` (96 MB at
+#: 1e6 faces for genus 1; above it, the row-chunked products: at 1e7 faces the 480 MB would
+#: count in the peak).
+WEIGHTED_BASIS_ENTRIES = 1 << 24
+
+
+def _keep_weighted(H) -> bool:
+    """Whether the cached ``M H`` is worth its memory (:data:`WEIGHTED_BASIS_ENTRIES`)."""
+    return H.shape[0] * H.shape[1] <= WEIGHTED_BASIS_ENTRIES
 
 
 def _dense_basis(H):
@@ -1643,8 +1655,8 @@ def _complement_pass(core: ProjectionCore, X: np.ndarray, parts: dict, pots: dic
         sums, gg, cy = _complement_vector(X, [parts[r.name] for r in solved],
                                           Hd if dense_h else None, Hb, Y, coeffs,
                                           ip.diagonal, [r.schur_weights for r in solved])
-        if dense_h:
-            cy = core._weighted_basis(Hd).T @ Y                      # H^T M y, one product
+        if dense_h:                                                  # H^T M y
+            cy = core._weighted_basis(Hd).T @ Y if _keep_weighted(Hd) else ip.inner(H, Y)
         weights = Hw = None
     else:
         # [1, w, omega_r...]: the norms of x as one product per step
