@@ -1745,10 +1745,21 @@ def _complement_vector(X, P, Hd, Hb, Y, coeffs, w, omegas):
         np.matmul(Hd, coeffs[:, 0], out=hb)
     elif not coeffs.shape[0]:
         hb.fill(0.0)
-    gap = _subtract_parts(x, [Pa[:, 0] for Pa in P], hb, y)
-    x2 = x * x
-    sums = np.array([[x2.sum()], [w @ x2]] + [[o @ x2] for o in omegas])
-    return sums, np.array([gap @ gap]), np.zeros((coeffs.shape[0], 1))
+    parts = [Pa[:, 0] for Pa in P]
+    # row chunks: the gap and x^2 never as whole temporaries (two field-sized arrays, 480 MB
+    # at 1e7 faces, in the peak of a single decomposition)
+    sums = np.zeros((2 + len(omegas), 1))
+    gg = 0.0
+    for lo in range(0, len(x), ROW_CHUNK):
+        hi = lo + ROW_CHUNK
+        gap = _subtract_parts(x[lo:hi], [p[lo:hi] for p in parts], hb[lo:hi], y[lo:hi])
+        gg += float(gap @ gap)
+        x2 = x[lo:hi] * x[lo:hi]
+        sums[0, 0] += x2.sum()
+        sums[1, 0] += w[lo:hi] @ x2
+        for i, o in enumerate(omegas):
+            sums[2 + i, 0] += o[lo:hi] @ x2
+    return sums, np.array([gg]), np.zeros((coeffs.shape[0], 1))
 
 
 def _complement_rows_numpy(X, P, Hd, Hb, Y, coeffs, weights, Hw):
