@@ -385,13 +385,16 @@ def test_results_before_a_failing_read_come_out_first(torus):
     assert len(got) == 3                      # as the one-thread path
 
 
-def test_block_pool_serves_a_long_run_after_the_first_chunks(torus):
+def test_block_pool_serves_a_long_run_after_the_first_chunks(torus, monkeypatch):
     """A long run whose results are dropped as they come allocates blocks only for its
-    first chunks (the pipeline has three chunks' blocks alive at once)."""
+    first two chunks (the caller holds the last result of one chunk while the next is made).
+    On the one-thread path, so that the count does not depend on thread timing (the
+    pipeline has up to three chunks alive: the pool keeps twelve blocks per shape)."""
     from dec.projection import BlockPool
 
     V, F, _ = torus
     dcp = Decomposer(V, F)
+    monkeypatch.setattr(type(dcp), "_pipelined", lambda self, chunk: False)
     fresh = []
     take = BlockPool.take
 
@@ -405,4 +408,4 @@ def test_block_pool_serves_a_long_run_after_the_first_chunks(torus):
     fields = list(tangent_fields(V, F, 3, seed=9)) * 12
     for _ in dcp.decompose_many(iter(fields), chunk_size=3):
         pass
-    assert len(fresh) >= 4 * 12 and not any(fresh[4 * 4:])
+    assert len(fresh) == 4 * 12 and all(fresh[:4 * 2]) and not any(fresh[4 * 2:])
