@@ -1062,14 +1062,7 @@ class HodgeDecomposer:
         if self._pipelined(chunk):
             yield from self._iter_pipelined(fields, chunk)
             return
-        buf, first = [], 0
-        for v in fields:
-            buf.append(v)
-            if len(buf) == chunk:
-                yield from self._many_block(fields, buf, first)   # empties buf
-                first += chunk
-                buf = []
-        if buf:
+        for first, buf in _chunks(fields, chunk):
             yield from self._many_block(fields, buf, first)
 
     def _pipelined(self, chunk: int) -> bool:
@@ -1097,21 +1090,18 @@ class HodgeDecomposer:
 
         with ThreadPoolExecutor(max_workers=1, thread_name_prefix="hodge-block") as ex:
             pending = None
-            first = 0
-            it = iter(fields)
+            chunks = _chunks(fields, chunk)
             while True:
                 try:
-                    buf = list(itertools.islice(it, chunk))
-                    if not buf:
+                    first, buf = next(chunks, (None, None))
+                    if buf is None:
                         break
-                    count = len(buf)              # _many_stage empties buf
                     stage = self._many_stage(fields, buf, first)
                 except Exception:                 # a refused field, a failing read or solve
                     if pending is not None:       # the results before the refused field
                         yield from pending.result()
                         pending = None
                     raise
-                first += count
                 nxt = ex.submit(finish, stage)
                 if pending is not None:
                     yield from pending.result()
@@ -1248,9 +1238,7 @@ class HodgeDecomposer:
         :meth:`decompose_many` runs this on a second thread while the next block solves)."""
         core = self.core
         ip = core.inner
-        X, xs, infos, unit, parts, pots, H = (st.X, st.xs, st.infos, st.unit, st.parts,
-                                              st.pots, st.H)
-        fast, compiled = st.fast, st.compiled
+        X, parts, pots, H, fast, compiled = st.X, st.parts, st.pots, st.H, st.fast, st.compiled
         k = X.shape[1]
         d = H.shape[1]
         comp = core.complement_range
@@ -1263,29 +1251,19 @@ class HodgeDecomposer:
             coeffs = ip.inner(H, X)
         if fast:
             fused = _complement_pass(core, X, parts, pots, H, coeffs, alloc, compiled, serial)
-            remainder, absorb, names = None, None, list(fused.parts)
-            parts = fused.parts
             pots[comp.potential] = None
-            ortho, nx = fused.ortho, fused.nx
-            den = np.where(nx > 0, nx, 1.0)
+            den = np.where(fused.nx > 0, fused.nx, 1.0)
             off_norm = np.sqrt(np.einsum("ij,ij->j", fused.cy, fused.cy))
-            kernel = off_norm / den
-            recon, complement_res = fused.recon, fused.complement_res
-            comp_rhs, comp_scale = fused.comp_rhs, None
+            chk = _BlockChecks(fused.parts, pots, None, None, list(fused.parts), fused.ortho,
+                               den, off_norm, fused.recon, off_norm / den,
+                               fused.complement_res, fused.comp_rhs, None)
         else:
-            (parts, pots, remainder, absorb, names, ortho, nx, den, off_norm, recon, kernel,
-             complement_res, comp_rhs, comp_scale) = self._block_checks(X, parts, pots, H,
-                                                                        coeffs)
-        solved, solvers = st.solved, st.solvers
+            chk = self._block_checks(X, parts, pots, H, coeffs)
         # note: with the remainder absorbed (``remainder_part``) the parts sum to x by
         # construction and reconstruction_residual is round-off only; the checks that can
         # fail are then the orthogonality (the absorbed remainder against the other parts)
         # and kernel_remainder (its size)
-        checks_time = time.perf_counter() - t
-        return self._block_results(X, xs, infos, parts, pots, remainder, absorb, names,
-                                   ortho, den, off_norm, recon, kernel, complement_res,
-                                   comp_rhs, comp_scale, coeffs, unit, solved, solvers,
-                                   checks_time, batch, st.timings, st.details)
+        return self._block_results(st, chk, coeffs, time.perf_counter() - t, batch)
 
     def _block_checks(self, X, parts, pots, H, coeffs):
         """The complement part (if any), the harmonic part and every check of a block,
@@ -1383,14 +1361,19 @@ class HodgeDecomposer:
             else:
                 comp_scale = np.linalg.norm(comp._abs_adjoint @ np.abs(y), axis=0)
             del y
-        return (parts, pots, remainder, absorb, names, ortho, nx, den, off_norm, recon, kernel,
-                complement_res, comp_rhs, comp_scale)
+        return _BlockChecks(parts, pots, remainder, absorb, names, ortho, den, off_norm,
+                            recon, kernel, complement_res, comp_rhs, comp_scale)
 
-    def _block_results(self, X, xs, infos, parts, pots, remainder, absorb, names, ortho, den,
-                       off_norm, recon, kernel, complement_res, comp_rhs, comp_scale, coeffs,
-                       unit, solved, solvers, checks_time, batch, timings=None,
-                       solve_details=None) -> list:
+    def _block_results(self, st: _BlockStage, chk: _BlockChecks, coeffs: np.ndarray,
+                       checks_time: float, batch: bool) -> list:
         """One result per column of the block (views of its columns, in the field's units)."""
+        X, xs, infos, unit, solved, solvers = (st.X, st.xs, st.infos, st.unit, st.solved,
+                                               st.solvers)
+        parts, pots, remainder, absorb, names = (chk.parts, chk.pots, chk.remainder,
+                                                 chk.absorb, chk.names)
+        ortho, den, off_norm, recon, kernel = (chk.ortho, chk.den, chk.off_norm, chk.recon,
+                                               chk.kernel)
+        complement_res, comp_rhs, comp_scale = chk.complement_res, chk.comp_rhs, chk.comp_scale
         n, k = X.shape
         ip, cert = self.core.inner, self.certificate
         comp = self.core.complement_range
@@ -1413,7 +1396,7 @@ class HodgeDecomposer:
                 details["complement_part"] = comp.name
             # relative checks of the variant on the field in its units
             details.update(self._report_details(X[:, j], parts_j, parts_j["harmonic"]))
-            details.update(solve_details or {})
+            details.update(st.details)
             if comp is not None:
                 # the complement range's potential, solved on first access (its factor too),
                 # from A^T M y made now or from the private copy of x: a returned part
@@ -1443,8 +1426,7 @@ class HodgeDecomposer:
                 kernel_remainder=float(kernel[j]),
                 backend=solved[0].backend if solved else None,
                 solvers={name: dict(v) for name, v in solvers.items()},
-                timings={**(self.timings if timings is None else timings),
-                         "checks": checks}, certificate=cert,
+                timings={**st.timings, "checks": checks}, certificate=cert,
                 details=details)
             out.append(self._make_result(parts_j, pots_j, rem_j, report, x))
         return out
@@ -1497,6 +1479,20 @@ class BlockPool:
         return int(sum(b.nbytes for lst in self._blocks.values() for b in lst))
 
 
+def _chunks(fields, chunk: int):
+    """``(index of the first field, list of up to chunk fields)`` for an iterable of fields
+    (the list may be emptied by its user: the index of the next chunk does not depend on it)."""
+    it = iter(fields)
+    first = 0
+    while True:
+        buf = list(itertools.islice(it, chunk))
+        if not buf:
+            return
+        n = len(buf)
+        yield first, buf
+        first += n
+
+
 class _FieldError(ValueError):
     """A field of a block that the variant refuses: its index in the block and the error."""
 
@@ -1543,6 +1539,26 @@ class _BlockStage:
     solved: list                # the ranges solved (reported under "solvers")
     solvers: dict               # their statistics after this block's solve
     details: dict               # _solve_details() after this block's solve
+
+
+@dataclass
+class _BlockChecks:
+    """The parts and the per-field checks of a block (:meth:`HodgeDecomposer._block_finish`;
+    arrays ``(k,)`` per field unless said)."""
+
+    parts: dict
+    pots: dict
+    remainder: Any              # (n, k) block, or None (complement, absorbed)
+    absorb: str | None          # the part that took the remainder
+    names: list
+    ortho: dict
+    den: np.ndarray             # |x|_M (1 where x = 0)
+    off_norm: Any               # harmonic content of the complement part / h, or None
+    recon: np.ndarray
+    kernel: np.ndarray
+    complement_res: Any         # or None without a complement range
+    comp_rhs: Any               # the lazy potential's right-hand sides (block or callable)
+    comp_scale: Any             # their scales, or None
 
 
 @dataclass
