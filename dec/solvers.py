@@ -84,6 +84,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from dec.errors import SolverError
+from dec.threads import solve_threads
 
 __all__ = [
     "BYTES_PER_ENTRY",
@@ -496,7 +497,10 @@ class CholmodFactor(BaseFactor):
     cheap_nbytes = False
 
     def _solve(self, B: np.ndarray) -> np.ndarray:
-        return self._factor(B)
+        # one BLAS thread per solve (dec.threads: the supernodes' small products lose with
+        # more on 2 cores; the factorisation above keeps the user's threads)
+        with solve_threads():
+            return self._factor(B)
 
     def _factor_nbytes(self) -> int:
         # L() extracts the factor as a scipy matrix (about 20% of the factorisation time on a
