@@ -31,8 +31,8 @@ from contextlib import contextmanager
 
 import numpy as np
 
-__all__ = ["AVAILABLE", "MIN_COLUMNS", "MIN_ENTRIES", "ROWS", "complement_rows", "csr_times_block",
-           "tangent_block"]
+__all__ = ["AVAILABLE", "MIN_COLUMNS", "MIN_ENTRIES", "ROWS", "compiled_product", "complement_rows",
+           "csr_combine", "csr_times_block", "llt_solve", "llt_work_size", "tangent_block"]
 
 #: Entries of a block from which :func:`dec.projection.sparse_times` uses the compiled
 #: product: smaller products (the certificate's few columns on a small mesh) stay in scipy
@@ -174,6 +174,24 @@ def _csr_times_block(indptr, indices, data, B, out):
     return out
 
 
+def _csr_combine(indptr, indices, data, B, C, out, s):
+    n = out.shape[0]
+    k = out.shape[1]
+    nblk = (n + ROWS - 1) // ROWS
+    for b in numba.prange(nblk):
+        acc = np.empty(k)               # one row's product, made once per block of rows
+        for i in range(b * ROWS, min(n, (b + 1) * ROWS)):
+            acc[:] = 0.0
+            for q in range(indptr[i], indptr[i + 1]):
+                col = indices[q]
+                a = data[q]
+                for j in range(k):
+                    acc[j] += a * B[col, j]
+            for j in range(k):
+                out[i, j] = C[i, j] + s * acc[j]
+    return out
+
+
 def _tangent_block(V, N, X):
     k = len(V)
     m = N.shape[0]
@@ -214,7 +232,51 @@ def _tangent_block(V, N, X):
     return tot, ntot
 
 
+def _llt_solve(indptr, indices, data, perm, B, out, work, nslab):
+    n = B.shape[0]
+    w = B.shape[1]
+    ws = work.shape[2]
+    for s in numba.prange(nslab):
+        c0 = s * ws
+        m = min(w, c0 + ws) - c0
+        if m <= 0:
+            continue
+        # this slab's columns, rows in the factor's order, contiguous: the solves below
+        # read and write whole rows of the slab
+        X = work[s]
+        for j in range(n):
+            pj = perm[j]
+            for c in range(m):
+                X[j, c] = B[pj, c0 + c]
+        for j in range(n):                      # L y = b, by columns of L (diagonal first)
+            p0 = indptr[j]
+            d = data[p0]
+            for c in range(m):
+                X[j, c] /= d
+            for q in range(p0 + 1, indptr[j + 1]):
+                i = indices[q]
+                a = data[q]
+                for c in range(m):
+                    X[i, c] -= a * X[j, c]
+        for j in range(n - 1, -1, -1):          # L^T x = y, by rows of L^T
+            p0 = indptr[j]
+            for q in range(p0 + 1, indptr[j + 1]):
+                i = indices[q]
+                a = data[q]
+                for c in range(m):
+                    X[j, c] -= a * X[i, c]
+            d = data[p0]
+            for c in range(m):
+                X[j, c] /= d
+        for j in range(n):
+            pj = perm[j]
+            for c in range(m):
+                out[pj, c0 + c] = X[j, c]
+    return out
+
+
 _KERNELS = {"_complement_rows": _complement_rows, "_csr_times_block": _csr_times_block,
+            "_csr_combine": _csr_combine, "_llt_solve": _llt_solve,
             "_tangent_block": _tangent_block}
 
 
@@ -262,6 +324,30 @@ def csr_times_block(A, B, out=None, parallel: bool = True) -> np.ndarray:
         return fn(A.indptr, A.indices, A.data, B, out)
 
 
+def compiled_product(A, *blocks) -> bool:
+    """Whether a product of the CSR ``A`` with these blocks is worth the compiled kernels:
+    numba installed, ``A`` CSR float64 in canonical form, every block a C-order float64
+    ``(n, k)`` array of at least :data:`MIN_COLUMNS` columns and :data:`MIN_ENTRIES`
+    entries."""
+    import scipy.sparse as sp
+
+    if not (AVAILABLE and sp.isspmatrix_csr(A) and A.dtype == np.float64
+            and A.has_canonical_format):
+        return False
+    return all(isinstance(B, np.ndarray) and B.ndim == 2 and B.dtype == np.float64
+               and B.flags.c_contiguous and B.shape[1] >= MIN_COLUMNS
+               and B.size >= MIN_ENTRIES for B in blocks)
+
+
+def csr_combine(A, B, C, s: float, out, parallel: bool = True) -> np.ndarray:
+    """``out = C + s (A @ B)`` for CSR ``A`` ``(n, q)`` and C-order blocks ``B`` ``(q, k)``,
+    ``C`` and ``out`` ``(n, k)`` (``C`` may be ``out``: ``out += s A B`` in place), rows in
+    parallel unless ``parallel=False``; no ``A @ B`` temporary. Each row's product is summed
+    in the order of ``A``'s entries, as scipy's kernel does, then added to ``C``."""
+    with _variant(_csr_combine, parallel) as fn:
+        return fn(A.indptr, A.indices, A.data, B, C, out, float(s))
+
+
 def tangent_block(fields, N, X, parallel: bool = True):
     r"""``X[3t + i, j] = (v_j - (v_j \cdot n_t) n_t)_i`` for the ``(m, 3)`` fields ``v_j``
     (a sequence, each read once where it is: C-order float64 arrays are not copied) and unit
@@ -274,3 +360,37 @@ def tangent_block(fields, N, X, parallel: bool = True):
         V.append(np.ascontiguousarray(v, dtype=np.float64))
     with _variant(_tangent_block, parallel) as fn:
         return fn(V, N, X)
+
+
+def llt_work_size(n: int, k: int) -> int:
+    """Entries of the ``work`` array :func:`llt_solve` needs for an ``(n, k)`` block with up
+    to numba's number of threads (the slabs round ``k`` up to a multiple of their count)."""
+    slabs = max(1, min(int(_numba().get_num_threads()), k))
+    return n * slabs * ((k + slabs - 1) // slabs)
+
+
+def llt_solve(L, perm, B, out=None, work=None, parallel: bool = True) -> np.ndarray:
+    r""":math:`x = A^{-1} b` for each column of ``B`` (``(n, k)``, C order) from a Cholesky
+    factor :math:`A_{pp} = L L^T` of ``A[perm][:, perm]`` (``L`` lower triangular CSC, each
+    column's diagonal entry first, 64-bit ``indptr``): gather :math:`y = b_p`, solve
+    :math:`L z = y` by columns and :math:`L^T u = z` by rows, scatter :math:`x_p = u`.
+
+    The columns are split into one contiguous slab per thread (``parallel``, unless another
+    thread runs a parallel kernel now); ``work`` (float64, at least :func:`llt_work_size`
+    entries; made if None or smaller) holds the slabs. ``out`` (made if None) may be ``B``:
+    each slab reads its columns of ``B`` before it writes them. Measured on the 94M-entry
+    factor of ``L_F`` at 1e6 tets (2 threads): 0.69 s for one column (CHOLMOD 0.25 s), 0.12
+    s per column for 8, 0.037 s per column for 65 (CHOLMOD 0.12 s per column from 8 on)."""
+    n, k = B.shape
+    if out is None:
+        out = np.empty((n, k))
+    with _variant(_llt_solve, parallel) as fn:
+        slabs = 1
+        if parallel and fn is _kernel(_llt_solve, True):
+            slabs = max(1, min(int(_numba().get_num_threads()), k))
+        ws = (k + slabs - 1) // slabs
+        need = n * slabs * ws
+        if work is None or work.size < need or work.dtype != np.float64:
+            work = np.empty(need)
+        slab = work.reshape(-1)[:need].reshape(slabs, n, ws)
+        return fn(L.indptr, L.indices, L.data, perm, B, out, slab, slabs)

@@ -1578,11 +1578,7 @@ def sparse_times(A, B, parallel: bool = True):
     """``A @ B``; a C-order float64 block ``B`` of several columns times a CSR ``A`` goes
     through the compiled product (:func:`dec.kernels.csr_times_block`; rows in parallel
     unless ``parallel=False``)."""
-    if (kernels.AVAILABLE and isinstance(B, np.ndarray) and B.ndim == 2
-            and B.shape[1] >= kernels.MIN_COLUMNS and B.size >= kernels.MIN_ENTRIES
-            and B.dtype == np.float64
-            and B.flags.c_contiguous and sp.isspmatrix_csr(A) and A.dtype == np.float64
-            and A.has_canonical_format):
+    if kernels.compiled_product(A, B):
         return kernels.csr_times_block(A, B, parallel=parallel)
     return A @ B
 

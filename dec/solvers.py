@@ -74,6 +74,7 @@ from __future__ import annotations
 import abc
 import importlib
 import itertools
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cache
@@ -448,10 +449,15 @@ class BaseFactor(abc.ABC):
             return None
         return self.nbytes
 
-    def solve(self, B, **options) -> np.ndarray:
+    #: Whether ``_solve`` accepts ``out=`` (writes the solution there).
+    _solves_into: bool = False
+
+    def solve(self, B, out=None, **options) -> np.ndarray:
         """Solve ``A X = B`` for a vector ``(n,)`` or a block ``(n, c)`` of right-hand sides.
         ``options`` go to the backend's ``_solve`` (e.g. ``floor`` of
-        :class:`dec.amg.AMGFactor`; direct backends take none).
+        :class:`dec.amg.AMGFactor`; direct backends take none). ``out``: a C-contiguous
+        float64 array of ``B``'s shape (not sharing ``B``'s memory) that receives the
+        solution, which is returned.
 
         Raises
         ------
@@ -461,11 +467,25 @@ class BaseFactor(abc.ABC):
             The solution has NaN or inf entries (a singular matrix that factored).
         """
         B = _check_rhs(B, self.shape[0])
+        if out is not None and not (isinstance(out, np.ndarray) and out.shape == B.shape
+                                    and out.dtype == np.float64 and out.flags.c_contiguous
+                                    and out.flags.writeable and not np.shares_memory(out, B)):
+            raise ValueError(f"out must be a writeable C-contiguous float64 array of shape "
+                             f"{B.shape}, not sharing memory with B")
         if self.shape[0] == 0:
-            return np.zeros_like(B)
+            if out is None:
+                return np.zeros_like(B)
+            out.fill(0.0)
+            return out
+        if out is not None and self._solves_into:
+            self._solve(np.ascontiguousarray(B), out=out, **options)
+            return _check_solution(out)
         X = np.asarray(self._solve(np.ascontiguousarray(B), **options))
         if X.shape != B.shape:
             X = X.reshape(B.shape)
+        if out is not None:
+            out[...] = X
+            X = out
         return _check_solution(X)
 
     def __repr__(self) -> str:
@@ -495,12 +515,87 @@ class CholmodFactor(BaseFactor):
             raise SolverError(f"matrix is not positive definite: {exc}") from exc
 
     cheap_nbytes = False
+    #: ``(L, perm)`` once :meth:`compile_solves` took over the solves, else None.
+    _compiled = None
 
-    def _solve(self, B: np.ndarray) -> np.ndarray:
+    def compile_solves(self) -> bool:
+        r"""Solve from here on with :func:`dec.kernels.llt_solve` on the factor extracted
+        as a CSC matrix (``L()``, ``P()``), and free CHOLMOD's.
+
+        For a caller that solves wide blocks: on the 94M-entry factor of the implicit
+        decomposition's ``L_F`` at 1e6 tets CHOLMOD's supernodal solve takes 0.12 s per
+        column whatever the block's width (one BLAS thread: more lose), the compiled one
+        0.037 s per column for 65 columns and 0.06 for 18 (two threads), but 0.69 s for a
+        single column against 0.25 s. The extraction takes about 1.2 s there and, while both
+        exist, twice the factor's memory. The extracted factor is checked first (lower
+        triangular, each column's diagonal first and positive, ``P`` a permutation); returns
+        False and keeps CHOLMOD's solves when numba is not installed or the check fails.
+        :attr:`nbytes` becomes that of the extracted factor."""
+        from dec import kernels
+
+        if self._compiled is not None:
+            return True
+        if not kernels.AVAILABLE or self.shape[0] == 0:
+            return False
+        n = self.shape[0]
+        L = self._factor.L().tocsc()
+        if not L.has_sorted_indices:
+            L.sort_indices()
+        perm = np.ascontiguousarray(self._factor.P(), dtype=np.int64)
+        # sorted indices with the diagonal first: every entry of column j is at or below
+        # row j (lower triangular)
+        ok = (L.shape == (n, n) and L.has_sorted_indices
+              and bool(np.all(np.diff(L.indptr) > 0))
+              and bool(np.array_equal(L.indices[L.indptr[:-1]], np.arange(n)))
+              and bool(np.all(L.data[L.indptr[:-1]] > 0))
+              and bool(np.array_equal(np.sort(perm), np.arange(n))))
+        if not ok:
+            return False
+        L.indptr = L.indptr.astype(np.int64)     # n + 1 entries: 64-bit offsets in the loops
+        self._compiled = (L, perm)
+        self._work = None
+        self._work_lock = threading.Lock()
+        self._factor = None                      # CHOLMOD's factor freed
+        self._nbytes = int(L.data.nbytes + L.indices.nbytes + L.indptr.nbytes + perm.nbytes)
+        return True
+
+    @property
+    def _solves_into(self) -> bool:
+        return self._compiled is not None
+
+    def _solve(self, B: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        if self._compiled is not None:
+            return self._compiled_solve(B, out)
         # one BLAS thread per solve (dec.threads: the supernodes' small products lose with
         # more on 2 cores; the factorisation above keeps the user's threads)
         with solve_threads():
             return self._factor(B)
+
+    def _compiled_solve(self, B: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        from dec import kernels
+
+        L, perm = self._compiled
+        B2 = B.reshape(len(B), -1)
+        out = np.empty(B2.shape) if out is None else out.reshape(B2.shape)
+        # the slabs' array is kept from one block to the next (fresh memory costs more to
+        # touch than the solve's arithmetic on it: release_work frees it); a concurrent
+        # solve makes its own
+        if self._work_lock.acquire(blocking=False):
+            try:
+                need = kernels.llt_work_size(*B2.shape)
+                if self._work is None or self._work.size < need:
+                    self._work = None
+                    self._work = np.empty(need)
+                kernels.llt_solve(L, perm, B2, out, self._work)
+            finally:
+                self._work_lock.release()
+        else:
+            kernels.llt_solve(L, perm, B2, out)
+        return out.reshape(B.shape)
+
+    def release_work(self) -> None:
+        """Free the compiled solves' work array (made again by the next solve)."""
+        self._work = None
 
     def _factor_nbytes(self) -> int:
         # L() extracts the factor as a scipy matrix (about 20% of the factorisation time on a
@@ -859,8 +954,14 @@ class SingularSPDSolver(_FactorMemory):
 
 def _residual(A: sp.csr_matrix, x: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     """``out = b - A @ x`` written into ``out`` (C-contiguous, the shape of ``b``) without
-    an ``A @ x`` temporary (scipy's CSR kernel accumulates into ``out``); the plain
-    expression where that kernel does not apply."""
+    an ``A @ x`` temporary (scipy's CSR kernel accumulates into ``out``; for large blocks
+    the compiled one of :mod:`dec.kernels`, rows in parallel); the plain expression where
+    neither applies."""
+    from dec import kernels
+
+    if x.ndim == 2 and kernels.compiled_product(A, x, b, out) and out.shape == b.shape:
+        kernels.csr_combine(A, x, b, -1.0, out)
+        return
     try:
         from scipy.sparse import _sparsetools
         ok = (sp.isspmatrix_csr(A) and A.dtype == x.dtype == out.dtype == np.float64
@@ -901,11 +1002,14 @@ class PSDSolver(_FactorMemory):
     if ``|b - A x| > rtol |b|`` (``rtol`` default :data:`PSD_RTOL`) after ``max_steps``
     (default :data:`PSD_MAX_STEPS`); past ``rtol`` the refinement goes on towards
     :data:`PSD_TARGET` while each step at least halves the residual. ``backend`` and
-    ``nbytes`` are those of the factor.
+    ``nbytes`` are those of the factor. ``compiled=True`` asks for the compiled block solves
+    of :meth:`CholmodFactor.compile_solves` (3x faster for blocks of 65 right-hand sides,
+    2.8x slower for one); :attr:`compiled` says whether they are used.
     """
 
     def __init__(self, A, *, shift: float = PSD_SHIFT, rtol: float = PSD_RTOL,
-                 max_steps: int = PSD_MAX_STEPS, backend: str | None = None) -> None:
+                 max_steps: int = PSD_MAX_STEPS, backend: str | None = None,
+                 compiled: bool = False) -> None:
         # kept as CSR for the residual products (a CSR input is shared, not copied: the
         # caller's normal matrix is not held twice); the shifted copy for the factor is
         # temporary
@@ -921,11 +1025,29 @@ class PSDSolver(_FactorMemory):
         shifted = (A + sp.diags(self._shift_diag)).tocsc()
         self._factor = spd_factor(shifted, backend)
         del shifted
+        # compiled block solves (CholmodFactor.compile_solves): for a caller that solves
+        # wide blocks; a backend without them, or no numba, keeps its own solves
+        self.compiled = bool(compiled and hasattr(self._factor, "compile_solves")
+                             and self._factor.compile_solves())
         self.backend: str = self._factor.backend
         self.rtol, self.max_steps = rtol, max_steps
         self.shape = A.shape
         self.last_steps = 0
         self.last_residual = 0.0
+
+    def release_work(self) -> None:
+        """Free the work array of the compiled solves, if any (made again when needed)."""
+        release = getattr(self._factor, "release_work", None)
+        if release is not None:
+            release()
+
+    def _solve_into(self, b: np.ndarray, out: np.ndarray) -> None:
+        """``out[...] = factor^-1 b`` (a factor of the :class:`Factor` protocol need not take
+        ``out``)."""
+        if isinstance(self._factor, BaseFactor):
+            self._factor.solve(b, out=out)
+        else:
+            out[...] = self._factor.solve(b)
 
     def solve(self, b, scale=None, target: float | None = None, *, out=None,
               work=None) -> np.ndarray:
@@ -968,18 +1090,28 @@ class PSDSolver(_FactorMemory):
         r = np.empty_like(x) if work is None else work
         step = 0
         prev = np.inf
+        dx = None
+        shift2 = self._shift_diag ** 2
         while True:
             step += 1
-            dx = self._factor.solve(b if step == 1 else r)
+            # the first step solves into x, later ones into one correction array (no fresh
+            # arrays per step: at 1e6 tets a block of samples is 0.1-0.3 GB)
             if step == 1:
-                x[...] = dx
+                self._solve_into(b, x)
+                step_x = x
             else:
+                if dx is None:
+                    dx = np.empty_like(x)
+                self._solve_into(r, dx)
                 x += dx
+                step_x = dx
             # the part of the new residual that the shift leaves: in exact arithmetic
             # b - A x = delta D dx after the step (A dx = r - delta D dx), so a residual far
             # above it is rounding (about eps |A| |x|), which no further step halves
-            shift_part = colnorm(self._shift_diag.reshape((-1,) + (1,) * (dx.ndim - 1)) * dx)
-            del dx
+            sx = step_x.reshape(len(step_x), -1)
+            shift_part = np.sqrt(np.einsum("ij,ij,i->j", sx, sx, shift2)).reshape(
+                step_x.shape[1:])
+            del sx, step_x
             _residual(self._A, x, b, r)                       # r = b - A x, in place
             # relative to |b| (not a backward error against |A| |x|: x carries kernel
             # round-off amplified by 1/delta, which would make such a test lax)

@@ -75,7 +75,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from dec import TopologyError
+from dec import TopologyError, kernels
 from dec._validate import as_field, as_int, as_real
 from dec.geometry import TINY, tangent_frames, triangle_areas
 from dec.pages import small_pages
@@ -137,6 +137,17 @@ RANGE_SHIFT = 1e-12
 #: and a multiple of phi, which no part sees); tests/test_implicit.py checks that the
 #: parts do not change.
 GRAD_SHIFT = 1e-14
+#: Solve with L_F by the compiled block solve (dec.kernels.llt_solve) instead of CHOLMOD's
+#: supernodal one: the samples of ker H2 are solved 18-30 columns at a time, where it is 2-3x
+#: faster on the 1e6-tet wireframe (0.037-0.06 s per column against 0.12 s; one column is
+#: 2.8x slower: 0.69 s against 0.25 s, about 1 s more for a single field's two or three
+#: refinement steps). L_phi keeps CHOLMOD's solves (0.022 s per column: the compiled solve
+#: does not gain there).
+COMPILED_ROT_SOLVES = True
+#: ... on bands of at least this many interior faces (about 1.6e5 tets): below, the
+#: sampling's solves are a small part of the time, and loading numba and its kernels costs
+#: 0.2-0.5 s per process (the demo's band has 2e4 faces).
+COMPILED_ROT_MIN_FACES = 1 << 18
 #: Floor of the surface weights, relative to the mean level-set area per tet: a tet that the
 #: level set barely cuts (a corner within 1e-3 h of a grid vertex holds ~1e-7 of the mean
 #: area) would make the two Laplacians as ill-conditioned as its area is small (refinement
@@ -163,12 +174,13 @@ def ker_B_V_dim(band) -> int:
 
 
 def _sample_increment(m: int) -> int:
-    """Samples added to ``m`` that were all independent: a quarter of them, at least
-    :data:`SAMPLE_STEP`. Each sample costs two factor solves with refinement, and ker H2 is
-    only a little larger than the first batch on the built-in bands (wireframe: 24-30 for a
-    first batch of 18), so small steps waste fewer solves than doubling (18 -> 26 -> 34
-    columns instead of 18 -> 36, and 42 instead of 72 should d reach 36)."""
-    return max(SAMPLE_STEP, m // 4)
+    """Samples added to ``m`` that were all independent: half of them, at least
+    :data:`SAMPLE_STEP`. A round's block solve with the compiled L_F factor costs a fixed
+    part (two passes over the factor) plus a little per column: on the 1e6-tet wireframe
+    about 0.85 s + 0.024 s per column and refinement step, so few wide rounds beat many
+    narrow ones (dim ker H2 = 54 there: rounds 18, 27, 41, 62 instead of 18, 26, 34, 42,
+    52, 65), while doubling would solve more columns than needed (72)."""
+    return max(SAMPLE_STEP, m // 2)
 
 
 def _times_blocks(blocks: list, coef: np.ndarray, rows: int = 1 << 16) -> np.ndarray:
@@ -205,7 +217,10 @@ class _Buffers:
 
 def _product_into(A: sp.csr_matrix, X: np.ndarray, out: np.ndarray) -> np.ndarray:
     """``out[...] = A @ X`` (2-D ``X`` and ``out``, C-contiguous float64), without a
-    temporary; returns ``out``."""
+    temporary; returns ``out``. Large blocks: the compiled product, rows in parallel
+    (:mod:`dec.kernels`; scipy's runs on one thread and needs ``out`` zeroed first)."""
+    if kernels.compiled_product(A, X, out) and out.shape == (A.shape[0], X.shape[1]):
+        return kernels.csr_times_block(A, X, out)
     out.fill(0.0)
     try:
         from scipy.sparse import _sparsetools
@@ -226,8 +241,12 @@ def _product_into(A: sp.csr_matrix, X: np.ndarray, out: np.ndarray) -> np.ndarra
 def _subtract_product(A: sp.csr_matrix, x: np.ndarray, out: np.ndarray) -> None:
     """``out -= A @ x`` for a CSR ``A`` and C-contiguous float64 ``x`` and ``out`` (2-D),
     accumulated into ``out`` without the ``A @ x`` temporary (at 1e6 tets a block of 18
-    samples makes it 0.4 GB of fresh memory); ``x`` is negated in place. Falls back to the
-    plain expression if scipy's kernel is not usable."""
+    samples makes it 0.4 GB of fresh memory): by the compiled kernel for large blocks (rows
+    in parallel), else by scipy's, for which ``x`` is negated in place. Falls back to the
+    plain expression if neither is usable."""
+    if kernels.compiled_product(A, x, out) and out.shape == (A.shape[0], x.shape[1]):
+        kernels.csr_combine(A, x, out, -1.0, out)
+        return
     try:
         from scipy.sparse import _sparsetools
         ok = (sp.isspmatrix_csr(A) and x.dtype == out.dtype == A.dtype == np.float64
@@ -449,11 +468,11 @@ class ImplicitDecomposer(HodgeDecomposer):
     def _build_ranges(self):
         ip, backend = self.inner_product, self.backend
 
-        def psd(N, shift=None):
+        def psd(N, shift=None, compiled=False):
             # the CSR normal matrix itself (PSDSolver keeps it for its residuals; a CSC copy
             # of it is made only for the factor, and dropped)
             return PSDSolver(N, shift=RANGE_SHIFT if shift is None else shift,
-                             backend=backend)
+                             backend=backend, compiled=compiled)
 
         # W = M^-1 C_phi^T: the transpose with its rows scaled in place, and L_F = C_phi W
         # (one sparse product; diag @ C^T and C @ diag @ C^T were two more at 1e6 tets)
@@ -467,7 +486,9 @@ class ImplicitDecomposer(HodgeDecomposer):
                           timing_key="factor_grad"),
             OperatorRange("div_free", W, adjoint=self.C_phi,
                           normal_matrix=(self.C_phi @ W).tocsr(), inner=ip,
-                          solver=psd, potential="g", residual_scale=True,
+                          solver=lambda N: psd(N, compiled=COMPILED_ROT_SOLVES and
+                                               N.shape[0] >= COMPILED_ROT_MIN_FACES),
+                          potential="g", residual_scale=True,
                           timings=self.timings, timing_key="factor_rot"),
         ]
 
@@ -595,6 +616,9 @@ class ImplicitDecomposer(HodgeDecomposer):
         (same seed, same rounds)."""
         t = time.perf_counter()
         blocks, gram, s, V_, d = self._sample_span()
+        for r in self.core.ranges:             # the sampling's wide work arrays (0.3 GB at 1e6)
+            if isinstance(r, OperatorRange) and r.factored and hasattr(r.solver, "release_work"):
+                r.solver.release_work()
         k = len(self.T)
         two_g = 2 * self.genus
         sw = np.sqrt(self.M)

@@ -589,6 +589,32 @@ def test_range_shift_changes_no_output(default, monkeypatch):
         res.report["refinement_steps"]["rot"]
 
 
+def test_compiled_rot_solves_change_no_output(default, monkeypatch):
+    """Large bands solve with L_F by the compiled block solve (COMPILED_ROT_MIN_FACES; the
+    default bands here are below it and keep CHOLMOD's): forced on a default band, the same
+    parts, ker H2, harmonic space and Rayleigh quotients as with CHOLMOD's solves."""
+    from dec import kernels
+    from hodge import implicit as implicit_module
+
+    if not kernels.AVAILABLE or default.dcp._solve_rot.backend != "cholmod":
+        pytest.skip("needs numba and CHOLMOD")
+    assert not default.dcp._solve_rot.compiled             # below the size: CHOLMOD's
+    monkeypatch.setattr(implicit_module, "COMPILED_ROT_MIN_FACES", 0)
+    other = ImplicitDecomposer(default.band)
+    assert other._solve_rot.compiled and not other._solve_grad.compiled
+    res = other.decompose(default.v)
+    top = np.abs(default.v).max()
+    for part in ("normal", "curl_free", "div_free", "harmonic"):
+        assert np.abs(getattr(res, part) - getattr(default.res, part)).max() <= 1e-11 * top
+    assert other._kernel["dim"] == default.dcp._kernel["dim"]
+    c = cosines(columns(default.dcp.harmonic_basis()), columns(other.harmonic_basis()),
+                default.MT)
+    assert len(c) == 2 * default.dcp.genus and 1 - c.min() < 1e-12
+    assert np.allclose(res.report["rayleigh_quotients"],
+                       default.res.report["rayleigh_quotients"], rtol=1e-10)
+    assert res.report["harmonic_status"] == "PASS"
+
+
 def test_grad_shift_makes_the_samples_one_step(default):
     """With GRAD_SHIFT the L_phi solves of the ker H2 samples stop after one refinement
     step (their residual target SAMPLE_TARGET is reached at once), the L_F ones after two;

@@ -120,3 +120,56 @@ def test_one_thread_variants_have_their_own_disk_cache():
                      (kernels._tangent_block_jit, kernels._tangent_block_serial)):
         assert par.targetoptions.get("parallel") and not ser.targetoptions.get("parallel")
         assert par._cache._cache_file._index_name != ser._cache._cache_file._index_name
+
+
+@pytest.mark.parametrize("parallel", [True, False])
+def test_csr_combine_is_scipys_product_added(parallel):
+    rng = np.random.default_rng(3)
+    A = sp.random(400, 300, density=0.04, format="csr", random_state=4)
+    B = rng.standard_normal((300, 6))
+    C = rng.standard_normal((400, 6))
+    out = kernels.csr_combine(A, B, C, -1.0, np.empty_like(C), parallel=parallel)
+    # each row summed in A's order, then subtracted: scipy's numbers exactly
+    np.testing.assert_array_equal(out, C - A @ B)
+    inplace = C.copy()                                   # C may be out: out += s A B
+    kernels.csr_combine(A, B, inplace, 2.5, inplace, parallel=parallel)
+    np.testing.assert_allclose(inplace, C + 2.5 * (A @ B), rtol=0, atol=1e-13)
+
+
+def test_compiled_product_needs_large_c_order_blocks():
+    A = sp.random(2000, 2000, density=1e-3, format="csr", random_state=0)
+    big = np.zeros((kernels.MIN_ENTRIES // 4 + 1, 4))
+    assert kernels.compiled_product(A, big)
+    assert not kernels.compiled_product(A, big[:, :3])            # too few columns
+    assert not kernels.compiled_product(A, np.zeros((10, 8)))      # too few entries
+    assert not kernels.compiled_product(A, np.asfortranarray(big))
+    assert not kernels.compiled_product(A.tocsc(), big)
+    assert not kernels.compiled_product(A, big.astype(np.float32))
+
+
+def _spd_and_factor(n=300, seed=5):
+    """An SPD matrix, a random symmetric permutation and the lower Cholesky factor of the
+    permuted matrix as CSC (diagonal first in each column)."""
+    rng = np.random.default_rng(seed)
+    R = sp.random(n, n, density=0.02, random_state=seed)
+    A = (R @ R.T + sp.eye(n) * 0.5).toarray()
+    perm = rng.permutation(n).astype(np.int64)
+    L = np.linalg.cholesky(A[np.ix_(perm, perm)])
+    Lc = sp.csc_matrix(np.where(np.abs(L) > 0, L, 0.0))
+    Lc.sort_indices()
+    Lc.indptr = Lc.indptr.astype(np.int64)
+    return A, Lc, perm
+
+
+@pytest.mark.parametrize("parallel", [True, False])
+@pytest.mark.parametrize("k", [1, 3, 8])
+def test_llt_solve_solves_the_permuted_factorisation(parallel, k):
+    A, L, perm = _spd_and_factor()
+    B = np.random.default_rng(k).standard_normal((len(A), k))
+    X = kernels.llt_solve(L, perm, B, parallel=parallel)
+    np.testing.assert_allclose(A @ X, B, rtol=0, atol=1e-10 * np.abs(B).max())
+    np.testing.assert_allclose(X, np.linalg.solve(A, B), rtol=1e-9, atol=1e-12)
+    inplace = B.copy()                                   # out may be B itself
+    work = np.full(kernels.llt_work_size(*B.shape), np.nan)
+    kernels.llt_solve(L, perm, inplace, inplace, work, parallel=parallel)
+    np.testing.assert_array_equal(inplace, X)

@@ -440,3 +440,101 @@ def test_tolerances_are_named_constants():
     # every small float literal sits in a module-level constant assignment
     consts = {id(n.value) for n in tree.body if isinstance(n, ast.Assign)}
     assert all(id(n) in consts for n in literals), [n.lineno for n in literals]
+
+
+@pytest.fixture
+def shifted_laplacian():
+    sc = SimplicialComplex(P.torus(n_major=24, n_minor=12)[1])
+    return (graph_laplacian(sc) + 1e-3 * sp.eye(sc.n_simplices(0))).tocsc()
+
+
+@pytest.mark.skipif(not S.importable("sksparse.cholmod"), reason="CHOLMOD not installed")
+def test_compiled_solves_agree_with_cholmod(shifted_laplacian):
+    from dec import kernels
+
+    if not kernels.AVAILABLE:
+        pytest.skip("numba not installed")
+    A = shifted_laplacian
+    B = np.random.default_rng(1).standard_normal((A.shape[0], 9))
+    ref_fac = spd_factor(A, "cholmod")
+    ref = ref_fac.solve(B)
+    fac = spd_factor(A, "cholmod")
+    assert fac.compile_solves() and fac.compile_solves()      # once; then already done
+    assert fac._factor is None                                # CHOLMOD's factor freed
+    for cols in (B, B[:, 0], B[:, :2]):
+        X = fac.solve(cols)
+        want = ref_fac.solve(cols)
+        assert X.shape == cols.shape
+        assert np.abs(X - want).max() <= 1e-12 * np.abs(want).max()
+    out = np.full_like(B, np.nan)
+    assert fac.solve(B, out=out) is out
+    assert np.abs(out - ref).max() <= 1e-12 * np.abs(ref).max()
+    L = ref_fac._factor.L()
+    assert fac.nbytes >= L.nnz * 12                           # the extracted factor's memory
+    fac.release_work()
+    assert np.abs(fac.solve(B) - ref).max() <= 1e-12 * np.abs(ref).max()
+
+
+@pytest.mark.skipif(not S.importable("sksparse.cholmod"), reason="CHOLMOD not installed")
+def test_compile_solves_refuses_a_factor_that_fails_its_check(shifted_laplacian, monkeypatch):
+    from dec import kernels
+
+    if not kernels.AVAILABLE:
+        pytest.skip("numba not installed")
+    fac = spd_factor(shifted_laplacian, "cholmod")
+    good = fac._factor.L()
+    bad = good.copy()
+    bad.data[bad.indptr[:-1]] *= -1.0                         # a non-positive diagonal
+
+    class _Wrapped:                                           # CHOLMOD's factor, L() broken
+        def __init__(self, inner):
+            self._inner = inner
+
+        def L(self):
+            return bad
+
+        def __getattr__(self, name):
+            return getattr(self._inner, name)
+
+        def __call__(self, B):
+            return self._inner(B)
+
+    fac._factor = _Wrapped(fac._factor)
+    assert not fac.compile_solves()
+    assert fac._compiled is None and fac._factor is not None  # CHOLMOD's solves kept
+    B = np.ones(shifted_laplacian.shape[0])
+    np.testing.assert_allclose(shifted_laplacian @ fac.solve(B), B, atol=1e-10)
+
+
+def test_solve_out_is_checked_and_filled(shifted_laplacian):
+    A = shifted_laplacian
+    fac = spd_factor(A)
+    B = np.random.default_rng(2).standard_normal((A.shape[0], 2))
+    out = np.empty_like(B)
+    assert fac.solve(B, out=out) is out
+    np.testing.assert_allclose(A @ out, B, atol=1e-10)
+    for bad in (np.empty((A.shape[0], 3)), np.empty_like(B, dtype=np.float32),
+                np.asfortranarray(np.empty_like(B)), B):
+        with pytest.raises(ValueError, match="out must be"):
+            fac.solve(B, out=bad)
+
+
+@pytest.mark.skipif(not S.importable("sksparse.cholmod"), reason="CHOLMOD not installed")
+def test_psd_solver_compiled_gives_the_same_solutions():
+    from dec import kernels
+
+    if not kernels.AVAILABLE:
+        pytest.skip("numba not installed")
+    sc = SimplicialComplex(P.torus(n_major=24, n_minor=12)[1])
+    Lap = graph_laplacian(sc).tocsr()                       # kernel: the constants
+    rng = np.random.default_rng(3)
+    b = rng.standard_normal((Lap.shape[0], 6))
+    b -= b.mean(axis=0)                                      # in the range
+    plain = S.PSDSolver(Lap, backend="cholmod")
+    fast = S.PSDSolver(Lap, backend="cholmod", compiled=True)
+    assert fast.compiled and not plain.compiled
+    x0, x1 = plain.solve(b), fast.solve(b)
+    np.testing.assert_allclose(Lap @ x1, b, rtol=0, atol=1e-11 * np.abs(b).max())
+    # the same refinement from the same factor: equal up to the kernel's round-off
+    d0, d1 = x0 - x0.mean(axis=0), x1 - x1.mean(axis=0)
+    assert np.abs(d1 - d0).max() <= 1e-9 * np.abs(d0).max()
