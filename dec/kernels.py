@@ -248,6 +248,22 @@ def _llt_solve(indptr, indices, data, perm, B, out, work, nslab):
             pj = perm[j]
             for c in range(m):
                 X[j, c] = B[pj, c0 + c]
+        if m == 1:                              # one column: the same loops, scalar
+            for j in range(n):
+                p0 = indptr[j]
+                xj = X[j, 0] / data[p0]
+                X[j, 0] = xj
+                for q in range(p0 + 1, indptr[j + 1]):
+                    X[indices[q], 0] -= data[q] * xj
+            for j in range(n - 1, -1, -1):
+                p0 = indptr[j]
+                acc = X[j, 0]
+                for q in range(p0 + 1, indptr[j + 1]):
+                    acc -= data[q] * X[indices[q], 0]
+                X[j, 0] = acc / data[p0]
+            for j in range(n):
+                out[perm[j], c0] = X[j, 0]
+            continue
         for j in range(n):                      # L y = b, by columns of L (diagonal first)
             p0 = indptr[j]
             d = data[p0]
