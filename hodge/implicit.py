@@ -32,7 +32,9 @@ How it is made sparse (never forming :math:`\Lambda_V`, :math:`\Lambda_F`, ``R``
   :math:`L_F = C_\phi M_T^{-1} C_\phi^T` (kernel :math:`\ker C_\phi^T`).
 * Both singular systems are solved by :class:`dec.solvers.PSDSolver` (a shifted factor plus
   iterative refinement that converges to the solution of least diagonally weighted norm: the
-  shift, :data:`RANGE_SHIFT`, changes no output).
+  shift, :data:`RANGE_SHIFT`, changes no output); on large bands the block solves with
+  :math:`L_F` run on the extracted factor by a compiled substitution
+  (:data:`COMPILED_ROT_SOLVES`), 2-3x faster than CHOLMOD's for the sampled blocks.
 * **Harmonic.** With the two images above, :math:`\ker H_2` is the tangential fields with
   :math:`G_\phi^T M_T h = 0` and :math:`C_\phi h = 0`, and
   :math:`P_H = I - P_{normal} - P_{grad} - P_{rot}` is the exact :math:`M_T`-orthogonal
