@@ -360,6 +360,15 @@ def csr_combine(A, B, C, s: float, out, parallel: bool = True) -> np.ndarray:
     ``C`` and ``out`` ``(n, k)`` (``C`` may be ``out``: ``out += s A B`` in place), rows in
     parallel unless ``parallel=False``; no ``A @ B`` temporary. Each row's product is summed
     in the order of ``A``'s entries, as scipy's kernel does, then added to ``C``."""
+    # the loops do not check bounds: a mismatch would read or write past the arrays; and
+    # out must not be B (its rows are read after earlier rows of out are written)
+    n, q = A.shape
+    if not (B.ndim == C.ndim == out.ndim == 2 and B.shape[0] == q
+            and C.shape == out.shape == (n, B.shape[1])):
+        raise ValueError(f"csr_combine: A {A.shape}, B {B.shape}, C {C.shape}, out "
+                         f"{out.shape} do not match (out = C + s A B)")
+    if np.may_share_memory(out, B) and np.shares_memory(out, B):
+        raise ValueError("csr_combine: out must not share memory with B")
     with _variant(_csr_combine, parallel) as fn:
         return fn(A.indptr, A.indices, A.data, B, C, out, float(s))
 
@@ -397,9 +406,18 @@ def llt_solve(L, perm, B, out=None, work=None, parallel: bool = True) -> np.ndar
     each slab reads its columns of ``B`` before it writes them. Measured on the 94M-entry
     factor of ``L_F`` at 1e6 tets (2 threads): 0.69 s for one column (CHOLMOD 0.25 s), 0.12
     s per column for 8, 0.037 s per column for 65 (CHOLMOD 0.12 s per column from 8 on)."""
+    if B.ndim != 2:
+        raise ValueError(f"llt_solve: B must be 2-D (n, k), got shape {B.shape}")
     n, k = B.shape
+    # the loops do not check bounds: a mismatch would read or write past the arrays
+    if L.shape != (n, n) or perm.shape != (n,) or (
+            n and not (0 <= int(perm.min()) and int(perm.max()) < n)):
+        raise ValueError(f"llt_solve: L {L.shape}, perm {perm.shape} (a permutation of "
+                         f"range(n)) and B {B.shape} do not match")
     if out is None:
         out = np.empty((n, k))
+    elif out.shape != (n, k):
+        raise ValueError(f"llt_solve: out has shape {out.shape}, B {B.shape}")
     with _variant(_llt_solve, parallel) as fn:
         slabs = 1
         if parallel and fn is _kernel(_llt_solve, True):

@@ -552,11 +552,13 @@ class CholmodFactor(BaseFactor):
         if not ok:
             return False
         L.indptr = L.indptr.astype(np.int64)     # n + 1 entries: 64-bit offsets in the loops
-        self._compiled = (L, perm)
+        # the work array and its lock first, then _compiled, then CHOLMOD's factor freed: a
+        # solve on another thread meanwhile finds either CHOLMOD's factor or all of these
         self._work = None
         self._work_lock = threading.Lock()
-        self._factor = None                      # CHOLMOD's factor freed
         self._nbytes = int(L.data.nbytes + L.indices.nbytes + L.indptr.nbytes + perm.nbytes)
+        self._compiled = (L, perm)
+        self._factor = None                      # CHOLMOD's factor freed
         return True
 
     @property
@@ -564,12 +566,13 @@ class CholmodFactor(BaseFactor):
         return self._compiled is not None
 
     def _solve(self, B: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        factor = self._factor       # before _compiled: compile_solves frees it after setting that
         if self._compiled is not None:
             return self._compiled_solve(B, out)
         # one BLAS thread per solve (dec.threads: the supernodes' small products lose with
         # more on 2 cores; the factorisation above keeps the user's threads)
         with solve_threads():
-            return self._factor(B)
+            return factor(B)
 
     def _compiled_solve(self, B: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         from dec import kernels
@@ -1044,7 +1047,9 @@ class PSDSolver(_FactorMemory):
     def _solve_into(self, b: np.ndarray, out: np.ndarray) -> None:
         """``out[...] = factor^-1 b`` (a factor of the :class:`Factor` protocol need not take
         ``out``)."""
-        if isinstance(self._factor, BaseFactor):
+        # BaseFactor.solve itself, not a subclass's override (a user's solve(B) need not
+        # take out=)
+        if getattr(type(self._factor), "solve", None) is BaseFactor.solve:
             self._factor.solve(b, out=out)
         else:
             out[...] = self._factor.solve(b)
@@ -1075,6 +1080,12 @@ class PSDSolver(_FactorMemory):
                                  f"shape {b.shape}, not sharing memory with b")
         if out is not None and work is not None and np.shares_memory(out, work):
             raise ValueError("out and work must not share memory")
+
+        if b.size == 0:                       # no columns, or n = 0: nothing to refine
+            x = np.zeros_like(b, order="C") if out is None else out
+            x.fill(0.0)
+            self.last_steps, self.last_residual = 0, 0.0
+            return x
 
         def colnorm(a):                       # column norms without a squared copy of a
             a2 = a.reshape(len(a), -1)

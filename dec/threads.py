@@ -78,6 +78,26 @@ def _blas_controller():
     return _controller
 
 
+def _after_fork_in_child() -> None:
+    """A forked child has none of its parent's solves in progress (the other threads are
+    gone): count from zero, with a fresh lock, and give back the user's threads if a parent
+    thread's cap was in force (else the child's solves never reach depth 0 and are never
+    capped, and its other BLAS calls keep the cap)."""
+    global _lock, _depth, _limiter
+    _lock = threading.Lock()
+    _depth = 0
+    limiter, _limiter = _limiter, None
+    if limiter is not None:
+        try:
+            limiter.restore_original_limits()
+        except Exception:                                 # pragma: no cover
+            pass
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
 @contextmanager
 def solve_threads():
     """At most :func:`solve_thread_cap` BLAS threads inside the block (restored after, on an
