@@ -334,8 +334,15 @@ def csr_times_block(A, B, out=None, parallel: bool = True) -> np.ndarray:
     """``A @ B`` for CSR ``A`` ``(n, q)`` and a C-order block ``B`` ``(q, k)``, into ``out``
     (made if None), rows in parallel (scipy's product is one thread) unless
     ``parallel=False``."""
+    # the loops do not check bounds: a mismatch would read or write past the arrays
+    if B.ndim != 2 or B.shape[0] != A.shape[1] or (
+            out is not None and (out.ndim != 2 or out.shape != (A.shape[0], B.shape[1]))):
+        raise ValueError(f"csr_times_block: A {A.shape}, B {B.shape}"
+                         f"{'' if out is None else f', out {out.shape}'} do not match")
     if out is None:
         out = np.empty((A.shape[0], B.shape[1]))
+    elif np.may_share_memory(out, B) and np.shares_memory(out, B):
+        raise ValueError("csr_times_block: out must not share memory with B")
     with _variant(_csr_times_block, parallel) as fn:
         return fn(A.indptr, A.indices, A.data, B, out)
 

@@ -517,6 +517,7 @@ class CholmodFactor(BaseFactor):
     cheap_nbytes = False
     #: ``(L, perm)`` once :meth:`compile_solves` took over the solves, else None.
     _compiled = None
+    _compile_lock = threading.Lock()
 
     def compile_solves(self) -> bool:
         r"""Solve from here on with :func:`dec.kernels.llt_solve` on the factor extracted
@@ -531,6 +532,10 @@ class CholmodFactor(BaseFactor):
         triangular, each column's diagonal first and positive, ``P`` a permutation); returns
         False and keeps CHOLMOD's solves when numba is not installed or the check fails.
         :attr:`nbytes` becomes that of the extracted factor."""
+        with CholmodFactor._compile_lock:      # one extraction, whoever else asks meanwhile
+            return self._compile_solves()
+
+    def _compile_solves(self) -> bool:
         from dec import kernels
 
         if self._compiled is not None:

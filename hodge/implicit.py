@@ -335,7 +335,7 @@ class ImplicitDecomposer(HodgeDecomposer):
         certificate FAILs there (the cross-check is doing its job).
     samples : int, optional
         Number of random fields used to span ``ker H2`` (default ``2g + 12``; while they
-        are all independent, grown by a quarter, at least :data:`SAMPLE_STEP`; then topped up
+        are all independent, grown by half, at least :data:`SAMPLE_STEP`; then topped up
         to ``dim ker H2 +`` :data:`SAMPLE_MARGIN`; at most ``max_samples``).
     seed : int
         Seed of those random fields (the spanned space does not depend on it).
@@ -723,7 +723,7 @@ class ImplicitDecomposer(HodgeDecomposer):
             d = int((s > tol).sum())
             if d <= m - SAMPLE_MARGIN or m >= self.max_samples:
                 break
-            # d < m: d is known, top up to d + SAMPLE_MARGIN; d == m: grow by a quarter
+            # d < m: d is known, top up to d + SAMPLE_MARGIN; d == m: grow by half
             m = min(d + SAMPLE_MARGIN if d < m else m + _sample_increment(m),
                     self.max_samples)
         if d >= m:

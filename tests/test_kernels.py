@@ -173,3 +173,15 @@ def test_llt_solve_solves_the_permuted_factorisation(parallel, k):
     work = np.full(kernels.llt_work_size(*B.shape), np.nan)
     kernels.llt_solve(L, perm, inplace, inplace, work, parallel=parallel)
     np.testing.assert_array_equal(inplace, X)
+
+
+def test_csr_times_block_checks_shapes():
+    A = sp.random(50, 40, density=0.1, format="csr", random_state=6)
+    B = np.ones((40, 4))
+    for bad_B, bad_out in ((np.ones((39, 4)), None), (np.ones(40), None),
+                           (B, np.empty((50, 3))), (B, np.empty((49, 4)))):
+        with pytest.raises(ValueError, match="csr_times_block"):
+            kernels.csr_times_block(A, bad_B, bad_out)
+    square = sp.random(40, 40, density=0.1, format="csr", random_state=7)
+    with pytest.raises(ValueError, match="share memory"):
+        kernels.csr_times_block(square, B, B)

@@ -538,3 +538,39 @@ def test_psd_solver_compiled_gives_the_same_solutions():
     # the same refinement from the same factor: equal up to the kernel's round-off
     d0, d1 = x0 - x0.mean(axis=0), x1 - x1.mean(axis=0)
     assert np.abs(d1 - d0).max() <= 1e-9 * np.abs(d0).max()
+
+
+@pytest.mark.skipif(not S.importable("sksparse.cholmod"), reason="CHOLMOD not installed")
+def test_compile_solves_from_two_threads_extracts_once(shifted_laplacian, monkeypatch):
+    import threading
+
+    from dec import kernels
+
+    if not kernels.AVAILABLE:
+        pytest.skip("numba not installed")
+    fac = spd_factor(shifted_laplacian, "cholmod")
+    calls = []
+    inner = fac._factor
+
+    class _Counting:
+        def L(self):
+            calls.append(1)
+            return inner.L()
+
+        def __getattr__(self, name):
+            return getattr(inner, name)
+
+        def __call__(self, B):
+            return inner(B)
+
+    fac._factor = _Counting()
+    results = []
+    ts = [threading.Thread(target=lambda: results.append(fac.compile_solves()))
+          for _ in range(2)]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join(30)
+    assert results == [True, True] and calls == [1]
+    B = np.ones(shifted_laplacian.shape[0])
+    np.testing.assert_allclose(shifted_laplacian @ fac.solve(B), B, atol=1e-10)
