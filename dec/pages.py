@@ -18,16 +18,13 @@ switch.
 from __future__ import annotations
 
 import os
-import threading
 from contextlib import contextmanager
 
 import numpy as np
 
-__all__ = ["small_pages"]
+from dec._scoped import CountedSetting
 
-_lock = threading.Lock()
-_depth = 0
-_saved = None
+__all__ = ["small_pages"]
 
 
 def _setter():
@@ -35,23 +32,23 @@ def _setter():
     return getattr(getattr(core, "multiarray", None), "_set_madvise_hugepage", None)
 
 
+def _advice_off():
+    return (_setter()(False),)                 # a token: the advice before (a bool)
+
+
+def _advice_back(token) -> None:
+    _setter()(bool(token[0]))
+
+
+_setting = CountedSetting(_advice_off, _advice_back)
+
+
 @contextmanager
 def small_pages():
     """NumPy's huge-page advice off inside the block (nested and concurrent uses are
-    counted: the advice is restored when the last one ends)."""
-    global _depth, _saved
-    setter = _setter()
-    if setter is None or "NUMPY_MADVISE_HUGEPAGE" in os.environ:
+    counted: the advice is restored when the last one ends; :class:`dec._scoped.CountedSetting`)."""
+    if _setter() is None or "NUMPY_MADVISE_HUGEPAGE" in os.environ:
         yield
         return
-    with _lock:
-        if _depth == 0:
-            _saved = setter(False)
-        _depth += 1
-    try:
+    with _setting.scope():
         yield
-    finally:
-        with _lock:
-            _depth -= 1
-            if _depth == 0:
-                setter(bool(_saved))

@@ -24,17 +24,15 @@ from __future__ import annotations
 
 import os
 import sys
-import threading
 from contextlib import contextmanager
+
+from dec._scoped import CountedSetting
 
 __all__ = ["SOLVE_THREADS", "solve_thread_cap", "solve_threads"]
 
 #: Most BLAS threads a sparse direct solve runs with (None: as many as the user's setting).
 SOLVE_THREADS: int | None = 1
 
-_lock = threading.Lock()
-_depth = 0
-_limiter = None
 _controller = None
 _modules = 0
 
@@ -78,46 +76,26 @@ def _blas_controller():
     return _controller
 
 
-def _after_fork_in_child() -> None:
-    """A forked child has none of its parent's solves in progress (the other threads are
-    gone): count from zero, with a fresh lock, and give back the user's threads if a parent
-    thread's cap was in force (else the child's solves never reach depth 0 and are never
-    capped, and its other BLAS calls keep the cap)."""
-    global _lock, _depth, _limiter
-    _lock = threading.Lock()
-    _depth = 0
-    limiter, _limiter = _limiter, None
-    if limiter is not None:
-        try:
-            limiter.restore_original_limits()
-        except Exception:                                 # pragma: no cover
-            pass
+def _cap_threads():
+    """Apply the cap (the token: threadpoolctl's limiter, None when nothing is above it)."""
+    cap = solve_thread_cap()
+    blas = _blas_controller()
+    if cap is None or blas is None or not any(lib.num_threads > cap
+                                              for lib in blas.lib_controllers):
+        return None
+    return blas.limit(limits=cap)
 
 
-if hasattr(os, "register_at_fork"):
-    os.register_at_fork(after_in_child=_after_fork_in_child)
+_setting = CountedSetting(_cap_threads, lambda limiter: limiter.restore_original_limits())
 
 
 @contextmanager
 def solve_threads():
     """At most :func:`solve_thread_cap` BLAS threads inside the block (restored after, on an
-    exception too; nested and concurrent uses share one cap)."""
-    global _depth, _limiter
-    cap = solve_thread_cap()
-    if cap is None:
+    exception too; nested and concurrent uses share one cap:
+    :class:`dec._scoped.CountedSetting`)."""
+    if solve_thread_cap() is None:
         yield
         return
-    with _lock:
-        if _depth == 0:
-            blas = _blas_controller()
-            if blas is not None and any(lib.num_threads > cap for lib in blas.lib_controllers):
-                _limiter = blas.limit(limits=cap)
-        _depth += 1
-    try:
+    with _setting.scope():
         yield
-    finally:
-        with _lock:
-            _depth -= 1
-            if _depth == 0 and _limiter is not None:
-                _limiter.restore_original_limits()
-                _limiter = None
