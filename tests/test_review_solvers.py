@@ -8,10 +8,11 @@ import threading
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from test_solvers import DenseFactor
 
 from dec import kernels, threads
 from dec import solvers as S
-from dec.solvers import BaseFactor, PSDSolver
+from dec.solvers import PSDSolver
 
 needs_numba = pytest.mark.skipif(not kernels.AVAILABLE, reason="numba not installed")
 
@@ -24,20 +25,11 @@ def _path_laplacian(n=40):
 
 
 # ------------------------------------------------------------------ users' factors
-class _OwnSolve(BaseFactor):
+class _OwnSolve(DenseFactor):
     """A user's backend that derives from BaseFactor but overrides ``solve(B)`` (a logging
     or caching wrapper): it takes no ``out=``."""
 
     calls = 0
-
-    def _factorize(self, A):
-        self._inv = np.linalg.inv(A.toarray())
-
-    def _solve(self, B):
-        return self._inv @ B
-
-    def _factor_nbytes(self):
-        return self._inv.nbytes
 
     def solve(self, B):
         type(self).calls += 1
