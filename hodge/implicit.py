@@ -140,11 +140,11 @@ RANGE_SHIFT = 1e-12
 #: parts do not change.
 GRAD_SHIFT = 1e-14
 #: Solve with L_F by the compiled block solve (dec.kernels.llt_solve) instead of CHOLMOD's
-#: supernodal one: the samples of ker H2 are solved 18-30 columns at a time, where it is 2-3x
-#: faster on the 1e6-tet wireframe (0.037-0.06 s per column against 0.12 s; one column is
-#: 2.8x slower: 0.69 s against 0.25 s, about 1 s more for a single field's two or three
-#: refinement steps). L_phi keeps CHOLMOD's solves (0.022 s per column: the compiled solve
-#: does not gain there).
+#: supernodal one: the samples of ker H2 are solved 9-20 columns at a time (the rounds of the
+#: 1e6-tet wireframe), where it takes 0.06-0.11 s per column against CHOLMOD's 0.12 s at any
+#: width (0.037 s for 65 columns); one column is 2.8x slower (0.69 s against 0.25 s, about
+#: 0.6 s more for a single field's refinement steps). L_phi keeps CHOLMOD's solves (0.022 s
+#: per column: the compiled solve does not gain there).
 COMPILED_ROT_SOLVES = True
 #: ... on bands of at least this many interior faces (about 1.6e5 tets): below, the
 #: sampling's solves are a small part of the time, and loading numba and its kernels costs
@@ -180,8 +180,8 @@ def _sample_increment(m: int) -> int:
     :data:`SAMPLE_STEP`. A round's block solve with the compiled L_F factor costs a fixed
     part (two passes over the factor) plus a little per column: on the 1e6-tet wireframe
     about 0.85 s + 0.024 s per column and refinement step, so few wide rounds beat many
-    narrow ones (dim ker H2 = 54 there: rounds 18, 27, 41, 62 instead of 18, 26, 34, 42,
-    52, 65), while doubling would solve more columns than needed (72)."""
+    narrow ones (dim ker H2 = 54 there: 18, 27, 40, 60 samples in four rounds instead of 18,
+    26, 34, 42, 52, 65 in six), while doubling would solve more columns than needed (72)."""
     return max(SAMPLE_STEP, m // 2)
 
 
