@@ -32,7 +32,8 @@ from contextlib import contextmanager
 import numpy as np
 
 __all__ = ["AVAILABLE", "MIN_COLUMNS", "MIN_ENTRIES", "ROWS", "compiled_product", "complement_rows",
-           "csr_combine", "csr_times_block", "llt_solve", "llt_work_size", "tangent_block"]
+           "csr_combine", "csr_times_block", "llt_solve", "llt_work_size", "sparse_combine",
+           "tangent_block"]
 
 #: Entries of a block from which :func:`dec.projection.sparse_times` uses the compiled
 #: product: smaller products (the certificate's few columns on a small mesh) stay in scipy
@@ -380,6 +381,55 @@ def csr_combine(A, B, C, s: float, out, parallel: bool = True) -> np.ndarray:
         return fn(A.indptr, A.indices, A.data, B, C, out, float(s))
 
 
+def sparse_combine(A, X, out, C=None, subtract: bool = False) -> np.ndarray:
+    r"""``out = C + A X`` (``C - A X`` with ``subtract``; ``C`` None: ``out = A X``; ``C``
+    may be ``out`` itself) for a sparse ``A`` and ``X`` ``(q,)`` or ``(q, k)``, without an
+    ``A X`` temporary; returns ``out``. Large blocks (:func:`compiled_product`) go through
+    the compiled kernels, rows in parallel; otherwise scipy's CSR kernel accumulates into
+    ``out``, each row summed in ``A``'s order either way; the plain expression where neither
+    applies (another format or dtype). ``X`` is never modified."""
+    if C is None:
+        if subtract:
+            raise ValueError("sparse_combine: subtract needs C (out = C - A X)")
+        if compiled_product(A, X, out):
+            return csr_times_block(A, X, out)
+    if C is not None and compiled_product(A, X, C, out):
+        return csr_combine(A, X, C, -1.0 if subtract else 1.0, out)
+    import scipy.sparse as sp
+
+    try:
+        from scipy.sparse import _sparsetools
+    except ImportError:                                   # pragma: no cover
+        _sparsetools = None
+    shape = (A.shape[0],) + X.shape[1:]
+    if (_sparsetools is None or not sp.isspmatrix_csr(A) or X.ndim not in (1, 2)
+            or not A.dtype == X.dtype == out.dtype == np.float64
+            or A.indptr.dtype != A.indices.dtype or X.shape[0] != A.shape[1]
+            or out.shape != shape or not (X.flags.c_contiguous and out.flags.c_contiguous)
+            or (C is not None and C is not out and np.shares_memory(C, out))):
+        AX = A @ X
+        if C is None:
+            np.copyto(out, AX)
+        else:
+            (np.subtract if subtract else np.add)(C, AX, out=out)
+        return out
+    inplace = C is out
+    if inplace and subtract:
+        np.negative(out, out=out)   # -(-out + A X): the sums of out - A X, negation is exact
+    elif not inplace:
+        out.fill(0.0)
+    if X.ndim == 1:
+        _sparsetools.csr_matvec(A.shape[0], A.shape[1], A.indptr, A.indices, A.data, X, out)
+    else:
+        _sparsetools.csr_matvecs(A.shape[0], A.shape[1], X.shape[1], A.indptr, A.indices,
+                                 A.data, X.ravel(), out.ravel())
+    if inplace and subtract:
+        np.negative(out, out=out)
+    elif not inplace and C is not None:
+        (np.subtract if subtract else np.add)(C, out, out=out)
+    return out
+
+
 def tangent_block(fields, N, X, parallel: bool = True):
     r"""``X[3t + i, j] = (v_j - (v_j \cdot n_t) n_t)_i`` for the ``(m, 3)`` fields ``v_j``
     (a sequence, each read once where it is: C-order float64 arrays are not copied) and unit
@@ -394,11 +444,18 @@ def tangent_block(fields, N, X, parallel: bool = True):
         return fn(V, N, X)
 
 
+def _slabs(n: int, k: int, threads: int) -> tuple[int, int, int]:
+    """``(slabs, width, entries)`` of the work array for an ``(n, k)`` block on ``threads``
+    threads: one slab per thread (at most ``k``), ``k`` rounded up to a multiple of them."""
+    slabs = max(1, min(threads, k))
+    width = (k + slabs - 1) // slabs
+    return slabs, width, n * slabs * width
+
+
 def llt_work_size(n: int, k: int) -> int:
     """Entries of the ``work`` array :func:`llt_solve` needs for an ``(n, k)`` block with up
-    to numba's number of threads (the slabs round ``k`` up to a multiple of their count)."""
-    slabs = max(1, min(int(_numba().get_num_threads()), k))
-    return n * slabs * ((k + slabs - 1) // slabs)
+    to numba's number of threads."""
+    return _slabs(n, k, int(_numba().get_num_threads()))[2]
 
 
 def llt_solve(L, perm, B, out=None, work=None, parallel: bool = True) -> np.ndarray:
@@ -426,11 +483,10 @@ def llt_solve(L, perm, B, out=None, work=None, parallel: bool = True) -> np.ndar
     elif out.shape != (n, k):
         raise ValueError(f"llt_solve: out has shape {out.shape}, B {B.shape}")
     with _variant(_llt_solve, parallel) as fn:
-        slabs = 1
+        threads = 1
         if parallel and fn is _kernel(_llt_solve, True):
-            slabs = max(1, min(int(_numba().get_num_threads()), k))
-        ws = (k + slabs - 1) // slabs
-        need = n * slabs * ws
+            threads = int(_numba().get_num_threads())
+        slabs, ws, need = _slabs(n, k, threads)
         if work is None or work.size < need or work.dtype != np.float64:
             work = np.empty(need)
         slab = work.reshape(-1)[:need].reshape(slabs, n, ws)

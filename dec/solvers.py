@@ -84,6 +84,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from dec import kernels
 from dec.errors import SolverError
 from dec.threads import solve_threads
 
@@ -536,8 +537,6 @@ class CholmodFactor(BaseFactor):
             return self._compile_solves()
 
     def _compile_solves(self) -> bool:
-        from dec import kernels
-
         if self._compiled is not None:
             return True
         if not kernels.AVAILABLE or self.shape[0] == 0:
@@ -580,8 +579,6 @@ class CholmodFactor(BaseFactor):
             return factor(B)
 
     def _compiled_solve(self, B: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        from dec import kernels
-
         L, perm = self._compiled
         B2 = B.reshape(len(B), -1)
         out = np.empty(B2.shape) if out is None else out.reshape(B2.shape)
@@ -960,37 +957,6 @@ class SingularSPDSolver(_FactorMemory):
         return self._centre(x)
 
 
-def _residual(A: sp.csr_matrix, x: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
-    """``out = b - A @ x`` written into ``out`` (C-contiguous, the shape of ``b``) without
-    an ``A @ x`` temporary (scipy's CSR kernel accumulates into ``out``; for large blocks
-    the compiled one of :mod:`dec.kernels`, rows in parallel); the plain expression where
-    neither applies."""
-    from dec import kernels
-
-    if x.ndim == 2 and kernels.compiled_product(A, x, b, out) and out.shape == b.shape:
-        kernels.csr_combine(A, x, b, -1.0, out)
-        return
-    try:
-        from scipy.sparse import _sparsetools
-        ok = (sp.isspmatrix_csr(A) and A.dtype == x.dtype == out.dtype == np.float64
-              and A.indptr.dtype == A.indices.dtype and x.flags.c_contiguous
-              and out.flags.c_contiguous and out.shape == b.shape)
-    except ImportError:                                   # pragma: no cover
-        ok = False
-    if not ok:                                            # pragma: no cover
-        np.subtract(b, A @ x, out=out)
-        return
-    out.fill(0.0)
-    cols = 1 if x.ndim == 1 else x.shape[1]
-    if x.ndim == 1:
-        _sparsetools.csr_matvec(A.shape[0], A.shape[1], A.indptr, A.indices, A.data, x,
-                                out)
-    else:
-        _sparsetools.csr_matvecs(A.shape[0], A.shape[1], cols, A.indptr, A.indices, A.data,
-                                 x.ravel(), out.ravel())
-    np.subtract(b, out, out=out)
-
-
 class PSDSolver(_FactorMemory):
     r"""Minimum-residual solves of :math:`A x = b` for a sparse symmetric positive
     *semi*-definite ``A`` with an unknown (small) kernel and a consistent right-hand side
@@ -1128,7 +1094,7 @@ class PSDSolver(_FactorMemory):
             shift_part = np.sqrt(np.einsum("ij,ij,i->j", sx, sx, shift2)).reshape(
                 step_x.shape[1:])
             del sx, step_x
-            _residual(self._A, x, b, r)                       # r = b - A x, in place
+            kernels.sparse_combine(self._A, x, r, b, subtract=True)   # r = b - A x
             # relative to |b| (not a backward error against |A| |x|: x carries kernel
             # round-off amplified by 1/delta, which would make such a test lax)
             den = np.where(nb > 0, nb, 1.0)

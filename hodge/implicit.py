@@ -217,54 +217,6 @@ class _Buffers:
         return buf[: rows * cols].reshape(rows, cols)
 
 
-def _product_into(A: sp.csr_matrix, X: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """``out[...] = A @ X`` (2-D ``X`` and ``out``, C-contiguous float64), without a
-    temporary; returns ``out``. Large blocks: the compiled product, rows in parallel
-    (:mod:`dec.kernels`; scipy's runs on one thread and needs ``out`` zeroed first)."""
-    if kernels.compiled_product(A, X, out) and out.shape == (A.shape[0], X.shape[1]):
-        return kernels.csr_times_block(A, X, out)
-    out.fill(0.0)
-    try:
-        from scipy.sparse import _sparsetools
-        ok = (sp.isspmatrix_csr(A) and X.dtype == out.dtype == A.dtype == np.float64
-              and X.flags.c_contiguous and out.flags.c_contiguous
-              and A.indptr.dtype == A.indices.dtype
-              and out.shape == (A.shape[0], X.shape[1]) and X.shape[0] == A.shape[1])
-    except ImportError:                                   # pragma: no cover
-        ok = False
-    if not ok:                                            # pragma: no cover
-        out[...] = A @ X
-        return out
-    _sparsetools.csr_matvecs(A.shape[0], A.shape[1], X.shape[1], A.indptr, A.indices,
-                             A.data, X.ravel(), out.ravel())
-    return out
-
-
-def _subtract_product(A: sp.csr_matrix, x: np.ndarray, out: np.ndarray) -> None:
-    """``out -= A @ x`` for a CSR ``A`` and C-contiguous float64 ``x`` and ``out`` (2-D),
-    accumulated into ``out`` without the ``A @ x`` temporary (at 1e6 tets a block of 18
-    samples makes it 0.4 GB of fresh memory): by the compiled kernel for large blocks (rows
-    in parallel), else by scipy's, for which ``x`` is negated in place. Falls back to the
-    plain expression if neither is usable."""
-    if kernels.compiled_product(A, x, out) and out.shape == (A.shape[0], x.shape[1]):
-        kernels.csr_combine(A, x, out, -1.0, out)
-        return
-    try:
-        from scipy.sparse import _sparsetools
-        ok = (sp.isspmatrix_csr(A) and x.dtype == out.dtype == A.dtype == np.float64
-              and x.ndim == out.ndim == 2 and x.flags.c_contiguous
-              and out.flags.c_contiguous and A.indptr.dtype == A.indices.dtype
-              and out.shape == (A.shape[0], x.shape[1]) and x.shape[0] == A.shape[1])
-    except ImportError:                                   # pragma: no cover
-        ok = False
-    if not ok:                                            # pragma: no cover
-        out -= A @ x
-        return
-    np.negative(x, out=x)
-    _sparsetools.csr_matvecs(A.shape[0], A.shape[1], x.shape[1], A.indptr, A.indices,
-                             A.data, x.ravel(), out.ravel())
-
-
 class _KernelData(dict):
     """The Rayleigh-Ritz data of ker H2 (a dict); ``"Q"``, the M-orthonormal basis of
     the whole kernel, is made by ``make_basis`` on first access (the decomposition never
@@ -798,7 +750,7 @@ class ImplicitDecomposer(HodgeDecomposer):
                 np.concatenate([B[j0:j1] for B in blocks], axis=1, out=src)
                 local = sp.csr_matrix((Cb.data, Cb.indices - j0, Cb.indptr),
                                       shape=(s1 - s0, j1 - j0))
-                _product_into(local, src, X)
+                kernels.sparse_combine(local, src, X)
             else:                              # no locality: one product per round's block
                 c0 = 0
                 for B, w in zip(blocks, widths, strict=True):
@@ -847,7 +799,8 @@ class ImplicitDecomposer(HodgeDecomposer):
             if scaled:
                 scale = self._abs_adjoint(r) @ absZ
                 scale = np.sqrt(np.einsum("ij,ij->j", scale, scale))
-            b = _product_into(r.adjoint, Z, bufs.get(("b", r.name), r.adjoint.shape[0], m))
+            b = kernels.sparse_combine(r.adjoint, Z,
+                                       bufs.get(("b", r.name), r.adjoint.shape[0], m))
             rhs.append([b, scale])
         del absZ
         for r, item in zip(ops, rhs, strict=True):
@@ -859,7 +812,7 @@ class ImplicitDecomposer(HodgeDecomposer):
                                out=bufs.get(("x", r.name), p, m),
                                work=bufs.get(("r", r.name), p, m))
             item[0] = None
-            _subtract_product(r.A, x, Z)                  # Z -= A x, no temporary
+            kernels.sparse_combine(r.A, x, Z, Z, subtract=True)   # Z -= A x, no temporary
             del x
         # the normal part, removed in place, one component at a time
         u = Z.reshape(len(self.T), 3, -1)

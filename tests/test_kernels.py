@@ -185,3 +185,34 @@ def test_csr_times_block_checks_shapes():
     square = sp.random(40, 40, density=0.1, format="csr", random_state=7)
     with pytest.raises(ValueError, match="share memory"):
         kernels.csr_times_block(square, B, B)
+
+
+@pytest.mark.parametrize("big", [False, True])
+@pytest.mark.parametrize("k", [0, 1, 5])
+def test_sparse_combine_every_form(big, k):
+    """out = A X, C + A X, C - A X, out -= A X in place; through the compiled kernels for
+    large blocks and scipy's otherwise (k = 0: a 1-D X), X never modified."""
+    rng = np.random.default_rng(8)
+    n = (kernels.MIN_ENTRIES // 4 + 7) if big else 300
+    cols = () if k == 0 else (k,)
+    r = rng.integers(0, n, 3 * n)
+    A = sp.csr_matrix((rng.standard_normal(3 * n), (np.repeat(np.arange(n), 3), r)),
+                      shape=(n, n))
+    A.sum_duplicates()
+    X = rng.standard_normal((n,) + cols)
+    C = rng.standard_normal((n,) + cols)
+    X0 = X.copy()
+    AX = A @ X
+    out = np.full_like(C, np.nan)
+    assert kernels.sparse_combine(A, X, out) is out
+    np.testing.assert_array_equal(out, AX)                 # the same sums in the same order
+    np.testing.assert_array_equal(kernels.sparse_combine(A, X, out, C, subtract=True), C - AX)
+    np.testing.assert_array_equal(kernels.sparse_combine(A, X, out, C), C + AX)
+    inplace = C.copy()
+    kernels.sparse_combine(A, X, inplace, inplace, subtract=True)
+    np.testing.assert_allclose(inplace, C - AX, rtol=0, atol=1e-12 * np.abs(AX).max())
+    np.testing.assert_array_equal(X, X0)
+    with pytest.raises(ValueError, match="subtract needs C"):
+        kernels.sparse_combine(A, X, out, subtract=True)
+    plain = kernels.sparse_combine(A.tocsc(), X, np.empty_like(C), C, subtract=True)
+    np.testing.assert_allclose(plain, C - AX, rtol=0, atol=1e-12 * np.abs(AX).max())
